@@ -1,1 +1,49 @@
-//! placeholder
+//! Sampling routines for light transport, each beside its density.
+//!
+//! `lumis-sampling` knows nothing about scenes: every routine takes
+//! uniform variates in `[0, 1)` as arguments and returns a sample together
+//! with (or next to) a function giving its probability density, so that it
+//! can be lifted into another renderer unchanged. Its only dependency is
+//! [`glam`] (plus `statrs` behind the `testing` feature).
+//!
+//! | module | contents |
+//! |---|---|
+//! | [`rng`] | [`Pcg32`](rng::Pcg32), O'Neill's PCG32 with hashed per-sample streams |
+//! | [`alias`] | [`AliasTable`](alias::AliasTable): O(1) discrete sampling (Walker/Vose) |
+//! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
+//! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
+//! | [`measure`] | area ↔ solid-angle density conversions |
+//! | [`mis`] | balance and power heuristics for multiple importance sampling |
+//! | [`frame`] | [`Frame`](frame::Frame): orthonormal basis from a normal (Duff et al. 2017) |
+//! | `chi2` | (feature `testing`) chi-square goodness-of-fit harness |
+//!
+//! ```
+//! use lumis_sampling::{rng::Pcg32, warp, frame::Frame};
+//! use glam::Vec3;
+//!
+//! let mut rng = Pcg32::for_sample(7, 1234, 0);
+//! let local = warp::square_to_cosine_hemisphere(rng.next_2d());
+//! let pdf = warp::cosine_hemisphere_pdf(local.z); // = cos θ / π
+//! let world = Frame::from_normal(Vec3::Y).to_world(local);
+//! assert!(world.y >= 0.0 && pdf >= 0.0);
+//! ```
+#![deny(missing_docs)]
+#![warn(clippy::all)]
+
+pub mod alias;
+#[cfg(feature = "testing")]
+pub mod chi2;
+pub mod frame;
+pub mod measure;
+pub mod mis;
+pub mod rng;
+pub mod triangle;
+pub mod warp;
+
+/// Re-export of the vector library used in signatures, so downstream code
+/// that lifts this crate uses a matching version.
+pub use glam;
+
+pub use alias::{AliasError, AliasTable};
+pub use frame::Frame;
+pub use rng::Pcg32;
