@@ -9,7 +9,15 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+mod baseline;
+mod engine;
+mod imageio;
+mod plot;
+mod reference;
+mod regress;
+mod report;
 mod scenes;
+mod stats;
 
 #[derive(Parser)]
 #[command(name = "xtask", about = "lumis project automation")]
@@ -26,6 +34,43 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Render converged MIS references (mean + per-pixel variance) into `scenes/refs/`.
+    Reference {
+        /// Scenes to render (file stems in `scenes/`); all when none are given.
+        scenes: Vec<String>,
+        /// Image width (height from the camera's aspect ratio).
+        #[arg(long, default_value_t = 128)]
+        width: u32,
+        /// Samples per pixel in all, split over the batches.
+        #[arg(long, default_value_t = 4096)]
+        spp: u32,
+        /// Independent batches (seeds) for the variance estimate.
+        #[arg(long, default_value_t = 16)]
+        batches: usize,
+    },
+    /// Render regressions (every scene x integrator at equal ray budgets) and
+    /// the speed-versus-error report in `target/xtask/report/`.
+    Render {
+        /// Reduced ladder for CI: 64x64, budgets 16 and 64 rays per pixel.
+        #[arg(long)]
+        quick: bool,
+        /// Rewrite `scenes/baseline.json` with this run's errors.
+        #[arg(long)]
+        bless: bool,
+        /// Copy the plots and strips into `docs/` for the README.
+        #[arg(long)]
+        update_docs: bool,
+        /// Only these scenes (repeatable).
+        #[arg(long = "scene")]
+        scenes: Vec<String>,
+        /// Only these integrators (repeatable: bsdf, nee, mis).
+        #[arg(long = "integrator")]
+        integrators: Vec<String>,
+        /// Also render N extra seeds per budget and report relMSE's max/min
+        /// spread (the evidence behind the baseline tolerance).
+        #[arg(long, default_value_t = 0)]
+        seed_spread: usize,
+    },
 }
 
 /// The workspace root: the parent of this crate's directory.
@@ -41,6 +86,22 @@ fn main() -> anyhow::Result<()> {
     match cli.command {
         Command::Scenes { out } => {
             scenes::run(&out.unwrap_or_else(|| workspace_root().join("scenes")))
+        }
+        Command::Reference { scenes, width, spp, batches } => reference::run(&reference::RefArgs {
+            scenes,
+            width,
+            spp,
+            batches,
+            scenes_dir: engine::scenes_dir(),
+            out_dir: engine::scenes_dir().join("refs"),
+        }),
+        Command::Render { quick, bless, update_docs, scenes, integrators, seed_spread } => {
+            let passed =
+                regress::run(&regress::RenderArgs { quick, bless, update_docs, scenes, integrators, seed_spread })?;
+            if !passed {
+                std::process::exit(1);
+            }
+            Ok(())
         }
     }
 }

@@ -8,13 +8,13 @@
 //!
 //! | module | contents |
 //! |---|---|
-//! | [`rng`] | [`Pcg32`](rng::Pcg32), O'Neill's PCG32 with hashed per-sample streams |
-//! | [`alias`] | [`AliasTable`](alias::AliasTable): O(1) discrete sampling (Walker/Vose) |
+//! | [`rng`] | [`Pcg32`], O'Neill's PCG32 with hashed per-sample streams |
+//! | [`alias`] | [`AliasTable`]: O(1) discrete sampling (Walker/Vose) |
 //! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
 //! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
 //! | [`measure`] | area ↔ solid-angle density conversions |
 //! | [`mis`] | balance and power heuristics for multiple importance sampling |
-//! | [`frame`] | [`Frame`](frame::Frame): orthonormal basis from a normal (Duff et al. 2017) |
+//! | [`frame`] | [`Frame`]: orthonormal basis from a normal (Duff et al. 2017) |
 //! | `chi2` | (feature `testing`) chi-square goodness-of-fit harness |
 //!
 //! ```

@@ -37,6 +37,21 @@ pub const fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Maps a uniform `u32` onto `[0, 1)`: its top 24 bits times 2^-24. Every
+/// result is an exact `f32`, so the largest is `1 − 2^-24 < 1` (multiplying
+/// all 32 bits by 2^-32 would round values near `u32::MAX` up to 1.0).
+///
+/// ```
+/// use lumis_sampling::rng::u32_to_unit_f32;
+/// assert!(u32_to_unit_f32(u32::MAX) < 1.0);
+/// assert_eq!(u32_to_unit_f32(0), 0.0);
+/// ```
+#[inline]
+#[must_use]
+pub fn u32_to_unit_f32(x: u32) -> f32 {
+    (x >> 8) as f32 * F32_FROM_24_BITS
+}
+
 /// PCG32 generator: 64-bit LCG state, 32-bit output via a xorshift and a
 /// random rotation (XSH-RR). Period 2^64 per stream, 2^63 streams.
 ///
@@ -59,9 +74,12 @@ pub struct Pcg32 {
 }
 
 impl Default for Pcg32 {
-    /// The reference implementation's default seed and stream.
+    /// The reference implementation's `PCG32_INITIALIZER` state and stream.
     fn default() -> Self {
-        Self::new(0x853c_49e6_748f_ea9b, PCG_DEFAULT_STREAM >> 1)
+        Self {
+            state: 0x853c_49e6_748f_ea9b,
+            inc: PCG_DEFAULT_STREAM,
+        }
     }
 }
 
@@ -112,10 +130,7 @@ impl Pcg32 {
 
     #[inline]
     fn step(&mut self) {
-        self.state = self
-            .state
-            .wrapping_mul(PCG_MULT)
-            .wrapping_add(self.inc);
+        self.state = self.state.wrapping_mul(PCG_MULT).wrapping_add(self.inc);
     }
 
     /// Next uniform `u32` (all 2^32 values equally likely).
@@ -142,7 +157,7 @@ impl Pcg32 {
     /// reach 1.0). Density 1 on `[0, 1)`.
     #[inline]
     pub fn next_f32(&mut self) -> f32 {
-        (self.next_u32() >> 8) as f32 * F32_FROM_24_BITS
+        u32_to_unit_f32(self.next_u32())
     }
 
     /// Next uniform `f64` in `[0, 1)`: 53 random bits times 2^-53.

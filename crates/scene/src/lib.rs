@@ -1,1 +1,200 @@
-//! placeholder
+//! Scene loading for lumis: glTF 2.0 (`.gltf`, `.glb`), OBJ/MTL (`.obj`) and
+//! the project's TOML manifest (`.toml`, see [`manifest`] and `MANIFEST.md`)
+//! into one [`Scene`]: a world-space [`TriangleMesh`] with its BVH, the
+//! materials (four models, mapped as `SCENES.md` prescribes), textures, the
+//! camera and a power-proportional [`LightSampler`].
+//!
+//! ```no_run
+//! use std::path::Path;
+//! use lumis_scene::{load, LoadOptions};
+//! let scene = load(Path::new("scenes/default.gltf"), &LoadOptions::default())?;
+//! for w in &scene.warnings {
+//!     eprintln!("warning: {w}");
+//! }
+//! println!("{} triangles, {} emitters", scene.mesh.len(), scene.lights.num_emissive_triangles());
+//! # Ok::<(), lumis_scene::SceneError>(())
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use lumis_geometry::{Accel, SurfaceInteraction, TriangleMesh};
+use lumis_materials::{Bsdf, Material, Rgb};
+
+pub mod camera;
+mod gltf_loader;
+pub mod lights;
+pub mod manifest;
+mod obj_loader;
+mod parts;
+pub mod texture;
+
+pub use camera::Camera;
+pub use lights::{LightSample, LightSampler};
+pub use texture::{Texture, Wrap};
+
+/// Options for [`load`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Name of the camera to use (glTF node name or camera name); the first
+    /// camera when `None`. A name that is not found is an error listing the
+    /// available cameras.
+    pub camera: Option<String>,
+}
+
+/// Render settings a manifest may suggest; the command line overrides them.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RenderDefaults {
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub spp: Option<u32>,
+    pub max_depth: Option<u32>,
+    /// Integrator name as written in the manifest (`"bsdf"`, `"nee"`, `"mis"`);
+    /// interpreted by the integrator crate.
+    pub integrator: Option<String>,
+}
+
+/// Everything that can go wrong loading a scene. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file (or a file it refers to) could not be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The extension is not one of `.gltf`, `.glb`, `.obj`, `.toml`.
+    #[error("{}: unsupported scene format (expected .gltf, .glb, .obj or .toml)", path.display())]
+    UnsupportedFormat { path: PathBuf },
+    /// The file is not well-formed (bad JSON, bad GLB container, bad OBJ or TOML syntax).
+    #[error("{}: parse error: {message}", path.display())]
+    Parse { path: PathBuf, message: String },
+    /// The file is well-formed but its content is invalid (an index out of
+    /// range, an accessor past its buffer, a wrong component type, NaN
+    /// coordinates, an absurd count, …).
+    #[error("{}: invalid scene: {message}", path.display())]
+    Invalid { path: PathBuf, message: String },
+    /// `LoadOptions::camera` names no camera of the file.
+    #[error("{}: no camera named '{name}' (available: {})", path.display(),
+        if available.is_empty() { "none".to_string() } else { available.join(", ") })]
+    CameraNotFound {
+        path: PathBuf,
+        name: String,
+        available: Vec<String>,
+    },
+    /// The scene has no triangle to render.
+    #[error("{}: the scene contains no triangles", path.display())]
+    Empty { path: PathBuf },
+}
+
+impl SceneError {
+    pub(crate) fn invalid(path: &Path, message: impl Into<String>) -> SceneError {
+        SceneError::Invalid {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+    pub(crate) fn parse(path: &Path, message: impl Into<String>) -> SceneError {
+        SceneError::Parse {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> SceneError {
+        SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// A loaded scene, ready to render.
+#[derive(Debug)]
+pub struct Scene {
+    /// All triangles, world space.
+    pub mesh: TriangleMesh,
+    /// BVH over `mesh`.
+    pub accel: Accel,
+    /// Indexed by `mesh.material`.
+    pub materials: Vec<Material>,
+    /// Indexed by `Material::base_color_texture`.
+    pub textures: Vec<Texture>,
+    pub camera: Camera,
+    pub lights: LightSampler,
+    /// Everything the loader ignored or approximated, one message each.
+    pub warnings: Vec<String>,
+    pub defaults: RenderDefaults,
+    /// The file it was loaded from (empty for scenes built in code).
+    pub path: PathBuf,
+}
+
+/// Load a scene file, choosing the loader by extension (case-insensitive):
+/// `.gltf`/`.glb` (glTF 2.0), `.obj` (OBJ/MTL), `.toml` (manifest).
+pub fn load(path: &Path, opts: &LoadOptions) -> Result<Scene, SceneError> {
+    let parts = parts::load_parts(path, opts)?;
+    let mut scene = parts.into_scene(path)?;
+    scene.path = path.to_path_buf();
+    Ok(scene)
+}
+
+impl Scene {
+    /// Build a scene from parts made in code: validates the mesh (lengths,
+    /// finite positions, material indices) and the materials, then builds the
+    /// BVH and the light sampler.
+    pub fn new(
+        mesh: TriangleMesh,
+        materials: Vec<Material>,
+        textures: Vec<Texture>,
+        camera: Camera,
+    ) -> Result<Scene, SceneError> {
+        let parts = parts::Parts {
+            mesh: parts::MeshData::from_mesh(mesh),
+            materials,
+            textures,
+            camera: Some(camera),
+            warnings: Vec::new(),
+            defaults: RenderDefaults::default(),
+        };
+        parts.into_scene(Path::new(""))
+    }
+
+    /// The material of triangle `prim` (a default grey if out of range, which a
+    /// validated scene never has).
+    #[inline]
+    pub fn material_of(&self, prim: u32) -> &Material {
+        let m = self.mesh.material.get(prim as usize).copied().unwrap_or(0);
+        &self.materials[(m as usize).min(self.materials.len() - 1)]
+    }
+
+    /// The BSDF at a surface point, with the base-colour texture (if any)
+    /// sampled at the hit's texture coordinates and multiplied in.
+    #[inline]
+    pub fn bsdf(&self, si: &SurfaceInteraction) -> Bsdf {
+        let m = &self.materials[(si.material as usize).min(self.materials.len() - 1)];
+        match m
+            .base_color_texture
+            .and_then(|t| self.textures.get(t as usize))
+        {
+            Some(tex) => m.bsdf.with_base_color(tex.sample(si.uv)),
+            None => m.bsdf,
+        }
+    }
+
+    /// Emitted radiance at a surface point (two-sided, so independent of the direction).
+    #[inline]
+    pub fn emission(&self, si: &SurfaceInteraction) -> Rgb {
+        self.materials[(si.material as usize).min(self.materials.len() - 1)].emission
+    }
+
+    /// Emitted radiance of triangle `prim` (for light samples).
+    #[inline]
+    pub fn emission_of(&self, prim: u32) -> Rgb {
+        self.material_of(prim).emission
+    }
+
+    /// Axis-aligned bounds of the scene.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.mesh.bounds()
+    }
+}

@@ -1,0 +1,339 @@
+//! The command-line surface (clap derive). Value parsers reject what can be
+//! rejected without reading the scene, so such mistakes exit with clap's usage
+//! status 2 before any work is done.
+
+use std::path::PathBuf;
+
+use clap::{ArgGroup, Args, Parser, Subcommand, ValueEnum};
+use glam::Vec3;
+use lumis_cli::ImageFormat;
+use lumis_integrators::{IntegratorKind, UNBOUNDED_DEPTH};
+
+/// Largest width or height accepted on the command line. The pixel count is
+/// further limited by the renderer (`lumis_integrators::MAX_PIXELS`).
+pub const MAX_DIM: u32 = 65_536;
+/// Default `--max-depth`.
+pub const DEFAULT_MAX_DEPTH: u32 = 16;
+/// Default `--spp` when no budget is given (and no manifest suggests one).
+pub const DEFAULT_SPP: u32 = 64;
+/// Default `--width`.
+pub const DEFAULT_WIDTH: u32 = 512;
+/// Default `--fov` (degrees) of a `--look-from` camera.
+pub const DEFAULT_FOV: f32 = 40.0;
+
+const MAIN_AFTER_HELP: &str = "\
+Examples:
+  lumis render scenes/default.gltf -o default.png
+  lumis render scenes/cornell-small-light.gltf --integrator nee --time 30 -o nee.exr
+  lumis info scenes/default.gltf
+  lumis diff test.exr reference.exr --json
+
+Exit status: 0 success, 1 bad input or failure, 2 bad usage, 130 interrupted (Ctrl-C).";
+
+const RENDER_AFTER_HELP: &str = "\
+Budgets (at most one; every budget ends on a whole pass of one sample per pixel):
+  --spp N               N passes (default 64, or the manifest's spp)
+  --time SECONDS        stop after the pass during which the time ran out
+  --ray-budget R        stop once rays cast (camera + extension + shadow) reach R per pixel on average
+
+Ctrl-C finishes the current pass, writes the image of the passes completed so
+far and exits with status 130; a second Ctrl-C aborts at once.
+
+Examples:
+  lumis render scenes/default.gltf
+  lumis render scenes/cornell-small-light.gltf --integrator bsdf --spp 256 -o bsdf.exr
+  lumis render scene.glb --time 60 --width 1920 --height 1080 --exposure 1 -o out.png
+  lumis render CornellBox-Sphere.obj --look-from 0,1,3.5 --look-at 0,1,0 --fov 40
+  lumis render scene.toml --ray-budget 2000 --stats-json stats.json --quiet -o out.exr";
+
+const INFO_AFTER_HELP: &str = "\
+Examples:
+  lumis info scenes/default.gltf
+  lumis info scene.toml --json | jq .total_power";
+
+const DIFF_AFTER_HELP: &str = "\
+Metrics over all pixels and the three channels (b = the reference B):
+  MSE       mean (a - b)^2
+  relMSE    mean (a - b)^2 / (b^2 + 0.01)
+  mean abs  mean |a - b|;  max abs  max |a - b|
+Pixels where either image is NaN or infinite are counted and left out.
+
+Examples:
+  lumis diff nee.exr reference.exr
+  lumis diff mis.exr reference.exr --json";
+
+/// lumis: a physically based CPU path tracer.
+#[derive(Debug, Parser)]
+#[command(name = "lumis", version, about, after_help = MAIN_AFTER_HELP)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Render a scene to an image (.png or .exr).
+    #[command(after_help = RENDER_AFTER_HELP)]
+    Render(RenderArgs),
+    /// Print a summary of a scene: geometry, emitters, camera, materials, warnings.
+    #[command(after_help = INFO_AFTER_HELP)]
+    Info(InfoArgs),
+    /// Compare an EXR image with a reference EXR of the same size.
+    #[command(after_help = DIFF_AFTER_HELP)]
+    Diff(DiffArgs),
+}
+
+/// The three estimators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Integrator {
+    /// Path tracing by BSDF sampling only.
+    Bsdf,
+    /// Next event estimation (one light sample per vertex).
+    Nee,
+    /// BSDF and light sampling combined by multiple importance sampling.
+    Mis,
+}
+
+impl From<Integrator> for IntegratorKind {
+    fn from(i: Integrator) -> Self {
+        match i {
+            Integrator::Bsdf => IntegratorKind::Bsdf,
+            Integrator::Nee => IntegratorKind::Nee,
+            Integrator::Mis => IntegratorKind::Mis,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+#[command(group(ArgGroup::new("budget").args(["spp", "time", "ray_budget"]).multiple(false)))]
+pub struct RenderArgs {
+    /// Scene file: .gltf, .glb, .obj (with its .mtl) or a .toml manifest.
+    #[arg(value_name = "SCENE")]
+    pub scene: PathBuf,
+
+    /// Output image; the format follows the extension: .png (8-bit sRGB,
+    /// exposure applied) or .exr (linear float RGB).
+    #[arg(short, long, value_name = "OUT", default_value = "render.png", value_parser = parse_output)]
+    pub output: PathBuf,
+
+    /// Estimator [default: mis, or the manifest's integrator].
+    #[arg(long, value_enum)]
+    pub integrator: Option<Integrator>,
+
+    /// Samples per pixel [default: 64, or the manifest's spp].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000_000))]
+    pub spp: Option<u32>,
+
+    /// Time budget in seconds (render time, excluding loading).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
+    pub time: Option<f64>,
+
+    /// Rays (all kinds) per pixel on average.
+    #[arg(long, value_name = "RAYS_PER_PIXEL", value_parser = parse_ray_budget)]
+    pub ray_budget: Option<f64>,
+
+    /// Image width in pixels [default: 512, or the manifest's width; from the
+    /// height and the camera's aspect ratio when only --height is given].
+    #[arg(long, value_name = "W", value_parser = clap::value_parser!(u32).range(1..=MAX_DIM as i64))]
+    pub width: Option<u32>,
+
+    /// Image height in pixels [default: width / the camera's aspect ratio
+    /// (1 when the scene gives none), or the manifest's height].
+    #[arg(long, value_name = "H", value_parser = clap::value_parser!(u32).range(1..=MAX_DIM as i64))]
+    pub height: Option<u32>,
+
+    /// Maximum path segments from the camera: 1 = emitters seen directly,
+    /// 2 = + direct lighting, ... (Mitsuba 3's max_depth); `inf` = no limit.
+    /// The default, 16, is deep enough for the glass paths of the Cornell
+    /// scenes (in, through and out of a sphere, then on to the light) while
+    /// Russian roulette keeps long paths cheap [default: 16, or the manifest's].
+    #[arg(long, value_name = "D", value_parser = parse_depth)]
+    pub max_depth: Option<u32>,
+
+    /// Seed of all random streams; the image is a pure function of the scene,
+    /// the settings and the seed (not of --threads).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..=4096))]
+    pub threads: Option<u64>,
+
+    /// Camera to use (glTF camera or node name); the first camera by default.
+    #[arg(long, value_name = "NAME")]
+    pub camera: Option<String>,
+
+    /// Replace the scene's camera: eye position (with --look-at).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "look_at", allow_hyphen_values = true)]
+    pub look_from: Option<Vec3>,
+
+    /// Point the --look-from camera looks at.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "look_from", allow_hyphen_values = true)]
+    pub look_at: Option<Vec3>,
+
+    /// Up direction of the --look-from camera [default: 0,1,0].
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "look_from", allow_hyphen_values = true)]
+    pub up: Option<Vec3>,
+
+    /// Vertical field of view in degrees, in (0, 180); with --look-from
+    /// [default: 40], otherwise it replaces the scene camera's.
+    #[arg(long, value_name = "DEG", value_parser = parse_fov)]
+    pub fov: Option<f32>,
+
+    /// Exposure in stops for PNG output: pixels are scaled by 2^EV (EXR is
+    /// written unscaled).
+    #[arg(long, value_name = "EV", default_value_t = 0.0, value_parser = parse_exposure, allow_hyphen_values = true)]
+    pub exposure: f32,
+
+    /// Write render statistics as one JSON object to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
+
+    /// No progress bar, summary or warnings (errors are still printed).
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// Scene file: .gltf, .glb, .obj or .toml.
+    #[arg(value_name = "SCENE")]
+    pub scene: PathBuf,
+    /// Camera to report (glTF camera or node name).
+    #[arg(long, value_name = "NAME")]
+    pub camera: Option<String>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct DiffArgs {
+    /// Test image (.exr).
+    #[arg(value_name = "A.exr")]
+    pub a: PathBuf,
+    /// Reference image (.exr).
+    #[arg(value_name = "B.exr")]
+    pub b: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_output(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    match ImageFormat::from_path(&p) {
+        Some(_) if p.file_name().is_some() => Ok(p),
+        _ => Err(format!(
+            "'{s}' is not a .png or .exr file name (the format follows the extension)"
+        )),
+    }
+}
+
+fn parse_positive(s: &str, what: &str, max: f64) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if !(v.is_finite() && v > 0.0 && v <= max) {
+        return Err(format!("{what} must be > 0 and at most {max:e}, got {s}"));
+    }
+    Ok(v)
+}
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    // A year: beyond it Duration arithmetic is still fine, but it is a typo.
+    parse_positive(s, "the time budget", 365.0 * 24.0 * 3600.0)
+}
+
+fn parse_ray_budget(s: &str) -> Result<f64, String> {
+    parse_positive(s, "the ray budget", 1e12)
+}
+
+fn parse_depth(s: &str) -> Result<u32, String> {
+    let t = s.trim();
+    if ["inf", "infinite", "unbounded", "-1"]
+        .iter()
+        .any(|k| t.eq_ignore_ascii_case(k))
+    {
+        return Ok(UNBOUNDED_DEPTH);
+    }
+    match t.parse::<u32>() {
+        Ok(d) if (1..=65_536).contains(&d) => Ok(d),
+        _ => Err(format!(
+            "'{s}' is not a path depth (an integer in 1..=65536, or 'inf')"
+        )),
+    }
+}
+
+fn parse_fov(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if !(v.is_finite() && v > 0.0 && v < 180.0) {
+        return Err(format!(
+            "the field of view must be in (0, 180) degrees, got {s}"
+        ));
+    }
+    Ok(v)
+}
+
+fn parse_exposure(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if !(v.is_finite() && v.abs() <= 64.0) {
+        return Err(format!("the exposure must be in [-64, 64] stops, got {s}"));
+    }
+    Ok(v)
+}
+
+/// `X,Y,Z` (spaces allowed around the numbers), finite.
+pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let err = || format!("'{s}' is not a vector X,Y,Z of three finite numbers");
+    if parts.len() != 3 {
+        return Err(err());
+    }
+    let mut v = [0.0f32; 3];
+    for (out, p) in v.iter_mut().zip(parts) {
+        *out = p.parse().map_err(|_| err())?;
+        if !out.is_finite() {
+            return Err(err());
+        }
+    }
+    Ok(Vec3::from_array(v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn clap_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn vec3_parsing() {
+        assert_eq!(parse_vec3("1, -2,3.5"), Ok(Vec3::new(1.0, -2.0, 3.5)));
+        assert!(parse_vec3("1,2").is_err());
+        assert!(parse_vec3("1,2,nan").is_err());
+        assert!(parse_vec3("1,2,x").is_err());
+    }
+
+    #[test]
+    fn value_parsers() {
+        assert!(parse_output("a/b.EXR").is_ok());
+        assert!(parse_output("b.jpg").is_err());
+        assert_eq!(parse_depth("inf"), Ok(UNBOUNDED_DEPTH));
+        assert!(parse_depth("0").is_err());
+        assert!(parse_seconds("0").is_err());
+        assert!(parse_seconds("inf").is_err());
+        assert!(parse_fov("180").is_err());
+        assert!(parse_exposure("-2.5").is_ok());
+    }
+}

@@ -1,0 +1,446 @@
+//! The film, the pass scheduler and the budgeted render loop.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use glam::{DVec3, Vec3};
+use lumis_sampling::Pcg32;
+use lumis_scene::Scene;
+use rayon::prelude::*;
+
+use crate::camera::PinholeCamera;
+use crate::path::{PathParams, radiance};
+#[cfg(feature = "bias-injection")]
+use crate::settings::Bias;
+use crate::settings::{Budget, RenderSettings, SAFETY_DEPTH_CAP};
+use crate::stats::RayCounts;
+
+/// Side of the square tiles a pass is split into (the unit of parallel work).
+pub const TILE_SIZE: u32 = 16;
+
+/// Largest accepted image, in pixels (2^28: 16384², far beyond any real use).
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// Bad render settings, or no thread pool.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RenderError {
+    /// Width or height is zero.
+    #[error("image size {width}x{height} is empty")]
+    ZeroSize {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+    },
+    /// More than [`MAX_PIXELS`] pixels.
+    #[error(
+        "image size {width}x{height} is too large (at most {} pixels)",
+        MAX_PIXELS
+    )]
+    TooLarge {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+    },
+    /// The worker pool could not be created.
+    #[error("cannot create the render thread pool: {0}")]
+    ThreadPool(String),
+}
+
+/// A rendered image: mean linear RGB per pixel, row-major, top row first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width · height` pixels; pixel (x, y) is at `y · width + x`.
+    pub pixels: Vec<Vec3>,
+}
+
+impl Image {
+    /// A black image.
+    pub fn black(width: u32, height: u32) -> Image {
+        Image {
+            width,
+            height,
+            pixels: vec![Vec3::ZERO; width as usize * height as usize],
+        }
+    }
+
+    /// Pixel (x, y); panics if out of range.
+    #[inline]
+    pub fn get(&self, x: u32, y: u32) -> Vec3 {
+        assert!(
+            x < self.width && y < self.height,
+            "pixel ({x}, {y}) outside the image"
+        );
+        self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// Mean over all pixels (accumulated in f64).
+    pub fn mean(&self) -> Vec3 {
+        if self.pixels.is_empty() {
+            return Vec3::ZERO;
+        }
+        let s: DVec3 = self.pixels.iter().map(|p| p.as_dvec3()).sum();
+        (s / self.pixels.len() as f64).as_vec3()
+    }
+}
+
+/// One tile of the film: its own sums, so that tiles are rendered in parallel
+/// without sharing anything.
+#[derive(Debug)]
+struct Tile {
+    x0: u32,
+    y0: u32,
+    w: u32,
+    h: u32,
+    /// Samples taken by every pixel of the tile (tiles only ever complete whole passes).
+    samples: u32,
+    /// Sum of sample values per pixel, row-major within the tile. f64 keeps
+    /// long renders accurate; the order of addition is the sample order, so
+    /// the sum is bit-identical for any schedule.
+    sum: Vec<DVec3>,
+}
+
+/// Status reported after every pass of [`render`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Passes so far.
+    pub passes: u32,
+    /// Samples per pixel so far (whole passes).
+    pub spp: u32,
+    /// Rays so far.
+    pub counts: RayCounts,
+    /// Time spent rendering so far.
+    pub elapsed: Duration,
+    /// Fraction of the budget done, in [0, 1].
+    pub fraction: f64,
+}
+
+/// What [`render`] returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderResult {
+    /// The mean image.
+    pub image: Image,
+    /// Rays traced.
+    pub counts: RayCounts,
+    /// Samples per pixel (the least-sampled pixel; all pixels unless cancelled).
+    pub spp: u32,
+    /// Passes started (a cancelled pass counts).
+    pub passes: u32,
+    /// Wall time spent rendering passes.
+    pub elapsed: Duration,
+    /// Whether `cancel` stopped the render before its budget.
+    pub cancelled: bool,
+    /// The settings used.
+    pub settings: RenderSettings,
+}
+
+impl RenderResult {
+    /// Camera samples per second (width · height · spp / elapsed).
+    pub fn samples_per_second(&self) -> f64 {
+        self.counts.camera as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+
+    /// Rays of all kinds per second.
+    pub fn rays_per_second(&self) -> f64 {
+        self.counts.total() as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+}
+
+/// A progressive renderer: call [`Renderer::render_pass`] as often as wanted,
+/// read [`Renderer::image`] at any time.
+///
+/// The image after n passes is a pure function of the scene, the settings
+/// (except `threads`) and n: sample `i` of pixel `p` uses the random stream
+/// `Pcg32::for_sample(seed, p, i)` and each pixel adds its samples in order.
+///
+/// ```no_run
+/// # fn demo(scene: &lumis_scene::Scene) -> Result<(), lumis_integrators::RenderError> {
+/// use lumis_integrators::{Renderer, RenderSettings, IntegratorKind};
+/// let settings = RenderSettings { integrator: IntegratorKind::Nee, width: 64, height: 64, ..Default::default() };
+/// let mut r = Renderer::new(scene, settings)?;
+/// for _ in 0..4 {
+///     r.render_pass();
+/// }
+/// assert_eq!(r.spp(), 4);
+/// let image = r.image();
+/// # Ok(()) }
+/// ```
+pub struct Renderer<'s> {
+    scene: &'s Scene,
+    settings: RenderSettings,
+    camera: PinholeCamera,
+    params: PathParams,
+    pool: rayon::ThreadPool,
+    tiles: Vec<Tile>,
+    counts: RayCounts,
+    passes: u32,
+    elapsed: Duration,
+}
+
+impl<'s> Renderer<'s> {
+    /// Checks the settings, builds the worker pool and an empty film.
+    pub fn new(scene: &'s Scene, settings: RenderSettings) -> Result<Renderer<'s>, RenderError> {
+        let (width, height) = (settings.width, settings.height);
+        if width == 0 || height == 0 {
+            return Err(RenderError::ZeroSize { width, height });
+        }
+        if width as u64 * height as u64 > MAX_PIXELS {
+            return Err(RenderError::TooLarge { width, height });
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(settings.threads)
+            .thread_name(|i| format!("lumis-render-{i}"))
+            .build()
+            .map_err(|e| RenderError::ThreadPool(e.to_string()))?;
+        let mut tiles = Vec::new();
+        for y0 in (0..height).step_by(TILE_SIZE as usize) {
+            for x0 in (0..width).step_by(TILE_SIZE as usize) {
+                let w = TILE_SIZE.min(width - x0);
+                let h = TILE_SIZE.min(height - y0);
+                tiles.push(Tile {
+                    x0,
+                    y0,
+                    w,
+                    h,
+                    samples: 0,
+                    sum: vec![DVec3::ZERO; (w * h) as usize],
+                });
+            }
+        }
+        Ok(Renderer {
+            scene,
+            settings,
+            camera: PinholeCamera::new(&scene.camera, width, height),
+            params: PathParams {
+                kind: settings.integrator,
+                max_depth: settings.max_depth.min(SAFETY_DEPTH_CAP),
+                #[cfg(feature = "bias-injection")]
+                bias: Bias::None,
+            },
+            pool,
+            tiles,
+            counts: RayCounts::default(),
+            passes: 0,
+            elapsed: Duration::ZERO,
+        })
+    }
+
+    /// Test only: switch to a deliberately wrong estimator.
+    #[doc(hidden)]
+    #[cfg(feature = "bias-injection")]
+    pub fn set_bias(&mut self, bias: Bias) {
+        self.params.bias = bias;
+    }
+
+    /// Renders one sample per pixel over all tiles.
+    pub fn render_pass(&mut self) {
+        let never = AtomicBool::new(false);
+        self.render_pass_cancellable(&never);
+    }
+
+    /// Renders one sample per pixel over all tiles, skipping the tiles not yet
+    /// started once `cancel` is set. Returns whether the pass is complete.
+    /// A cut pass leaves some tiles one sample ahead; [`Renderer::image`]
+    /// stays a correct per-pixel mean.
+    pub fn render_pass_cancellable(&mut self, cancel: &AtomicBool) -> bool {
+        let start = Instant::now();
+        let scene = self.scene;
+        let camera = &self.camera;
+        let params = &self.params;
+        let width = self.settings.width as u64;
+        let seed = self.settings.seed;
+        let tiles = &mut self.tiles;
+        let (counts, complete) = self.pool.install(|| {
+            tiles
+                .par_iter_mut()
+                .map(|tile| {
+                    if cancel.load(Ordering::Relaxed) {
+                        return (RayCounts::default(), false);
+                    }
+                    (render_tile(scene, camera, params, width, seed, tile), true)
+                })
+                .reduce(
+                    || (RayCounts::default(), true),
+                    |a, b| (a.0 + b.0, a.1 && b.1),
+                )
+        });
+        self.counts += counts;
+        self.passes += 1;
+        self.elapsed += start.elapsed();
+        complete
+    }
+
+    /// The mean image so far (black where no sample was taken).
+    pub fn image(&self) -> Image {
+        let mut image = Image::black(self.settings.width, self.settings.height);
+        let w = self.settings.width as usize;
+        for tile in &self.tiles {
+            let inv = if tile.samples > 0 {
+                1.0 / tile.samples as f64
+            } else {
+                0.0
+            };
+            for ty in 0..tile.h {
+                for tx in 0..tile.w {
+                    let s = tile.sum[(ty * tile.w + tx) as usize];
+                    let idx = (tile.y0 + ty) as usize * w + (tile.x0 + tx) as usize;
+                    image.pixels[idx] = (s * inv).as_vec3();
+                }
+            }
+        }
+        image
+    }
+
+    /// Rays traced so far.
+    pub fn counts(&self) -> RayCounts {
+        self.counts
+    }
+
+    /// Samples per pixel of the least-sampled pixel (= complete passes).
+    pub fn spp(&self) -> u32 {
+        self.tiles.iter().map(|t| t.samples).min().unwrap_or(0)
+    }
+
+    /// Passes run so far (including one cut short by cancellation).
+    pub fn passes(&self) -> u32 {
+        self.passes
+    }
+
+    /// Wall time spent in passes so far.
+    pub fn elapsed(&self) -> Duration {
+        self.elapsed
+    }
+
+    /// The settings this renderer was built with.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+}
+
+/// One sample for every pixel of `tile`; returns the rays traced.
+#[inline]
+fn render_tile(
+    scene: &Scene,
+    camera: &PinholeCamera,
+    params: &PathParams,
+    width: u64,
+    seed: u64,
+    tile: &mut Tile,
+) -> RayCounts {
+    let mut counts = RayCounts::default();
+    let sample_index = tile.samples as u64;
+    for ty in 0..tile.h {
+        let y = tile.y0 + ty;
+        for tx in 0..tile.w {
+            let x = tile.x0 + tx;
+            let mut rng = Pcg32::for_sample(seed, y as u64 * width + x as u64, sample_index);
+            let ray = camera.ray(x, y, rng.next_2d());
+            counts.camera += 1;
+            let l = radiance(scene, params, ray, &mut rng, &mut counts);
+            debug_assert!(l.is_finite(), "non-finite sample {l:?} at pixel ({x}, {y})");
+            tile.sum[(ty * tile.w + tx) as usize] += l.as_dvec3();
+        }
+    }
+    tile.samples += 1;
+    counts
+}
+
+/// Renders `scene` until `budget` is met (always ending on a whole pass) or
+/// `cancel` is set (checked before every tile), calling `progress` after
+/// every pass.
+///
+/// ```no_run
+/// # fn demo(scene: &lumis_scene::Scene) -> Result<(), lumis_integrators::RenderError> {
+/// use std::sync::atomic::AtomicBool;
+/// use lumis_integrators::{render, Budget, RenderSettings};
+/// let cancel = AtomicBool::new(false);
+/// let result = render(scene, &RenderSettings::default(), Budget::Spp(16), &cancel, |p| {
+///     eprintln!("{:.0}%", 100.0 * p.fraction);
+/// })?;
+/// assert_eq!(result.spp, 16);
+/// # Ok(()) }
+/// ```
+pub fn render(
+    scene: &Scene,
+    settings: &RenderSettings,
+    budget: Budget,
+    cancel: &AtomicBool,
+    mut progress: impl FnMut(&Progress),
+) -> Result<RenderResult, RenderError> {
+    let mut renderer = Renderer::new(scene, *settings)?;
+    let pixels = settings.width as f64 * settings.height as f64;
+    let mut cancelled = false;
+    loop {
+        let (done, fraction) = budget_status(budget, &renderer, pixels);
+        if done {
+            break;
+        }
+        if cancel.load(Ordering::Relaxed) {
+            cancelled = true;
+            break;
+        }
+        let complete = renderer.render_pass_cancellable(cancel);
+        let (_, fraction_after) = budget_status(budget, &renderer, pixels);
+        let _ = fraction;
+        progress(&Progress {
+            passes: renderer.passes(),
+            spp: renderer.spp(),
+            counts: renderer.counts(),
+            elapsed: renderer.elapsed(),
+            fraction: fraction_after,
+        });
+        if !complete {
+            cancelled = true;
+            break;
+        }
+    }
+    Ok(RenderResult {
+        image: renderer.image(),
+        counts: renderer.counts(),
+        spp: renderer.spp(),
+        passes: renderer.passes(),
+        elapsed: renderer.elapsed(),
+        cancelled,
+        settings: *settings,
+    })
+}
+
+/// Whether the budget is met after the passes so far, and the fraction done.
+fn budget_status(budget: Budget, r: &Renderer<'_>, pixels: f64) -> (bool, f64) {
+    let passes = r.passes();
+    match budget {
+        Budget::Spp(n) => {
+            let f = if n == 0 {
+                1.0
+            } else {
+                passes as f64 / n as f64
+            };
+            (passes >= n, f.min(1.0))
+        }
+        Budget::Time(d) => {
+            let e = r.elapsed();
+            let f = if d.is_zero() {
+                1.0
+            } else {
+                e.as_secs_f64() / d.as_secs_f64()
+            };
+            (passes >= 1 && e >= d, f.min(1.0))
+        }
+        Budget::RayBudget(target) => {
+            let per_pixel = r.counts().total() as f64 / pixels;
+            // A NaN or non-positive target is met by the first pass.
+            let met = !(per_pixel < target);
+            let f = if target > 0.0 {
+                per_pixel / target
+            } else {
+                1.0
+            };
+            (passes >= 1 && met, f.clamp(0.0, 1.0))
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! What to render and for how long: [`IntegratorKind`], [`RenderSettings`], [`Budget`].
+
+use std::fmt;
+use std::str::FromStr;
+use std::time::Duration;
+
+/// `max_depth` value meaning "no limit": paths end by Russian roulette only
+/// (and by [`SAFETY_DEPTH_CAP`]).
+pub const UNBOUNDED_DEPTH: u32 = u32::MAX;
+
+/// Hard limit on the number of path segments, whatever `max_depth` says.
+///
+/// Russian roulette ends every path of a physically plausible scene (albedo
+/// < 1) with probability 1; this cap only stops the pathological ones that
+/// never end (a closed enclosure of albedo exactly 1, whose radiance is
+/// infinite anyway). Its bias is the throughput left after 65 536 bounces.
+pub const SAFETY_DEPTH_CAP: u32 = 65_536;
+
+/// The estimator: which strategy completes a path.
+///
+/// All three estimate the same image (they are unbiased); they differ in noise.
+///
+/// ```
+/// use lumis_integrators::IntegratorKind;
+/// let k: IntegratorKind = "NEE".parse().unwrap();
+/// assert_eq!(k, IntegratorKind::Nee);
+/// assert_eq!(k.to_string(), "nee");
+/// assert!("bdpt".parse::<IntegratorKind>().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum IntegratorKind {
+    /// Sample the BSDF at every vertex; emission counts whenever a ray hits an emitter.
+    Bsdf,
+    /// Next event estimation: one light sample per non-delta vertex; emission
+    /// hit by a ray counts only after the camera or a delta bounce.
+    Nee,
+    /// Both strategies at every non-delta vertex, combined by the power heuristic.
+    #[default]
+    Mis,
+}
+
+impl IntegratorKind {
+    /// The three kinds, in the order bsdf, nee, mis.
+    pub const ALL: [IntegratorKind; 3] = [
+        IntegratorKind::Bsdf,
+        IntegratorKind::Nee,
+        IntegratorKind::Mis,
+    ];
+
+    /// Lower-case name, as accepted by [`FromStr`] and printed by [`fmt::Display`].
+    pub const fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Bsdf => "bsdf",
+            IntegratorKind::Nee => "nee",
+            IntegratorKind::Mis => "mis",
+        }
+    }
+}
+
+impl fmt::Display for IntegratorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An integrator name that is not `bsdf`, `nee` or `mis`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown integrator {0:?} (expected \"bsdf\", \"nee\" or \"mis\")")]
+pub struct ParseIntegratorError(pub String);
+
+impl FromStr for IntegratorKind {
+    type Err = ParseIntegratorError;
+
+    /// Case-insensitive, surrounding white space ignored.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let t = s.trim();
+        IntegratorKind::ALL
+            .into_iter()
+            .find(|k| t.eq_ignore_ascii_case(k.name()))
+            .ok_or_else(|| ParseIntegratorError(s.to_owned()))
+    }
+}
+
+/// Everything that determines the image, plus the thread count (which does not).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// The estimator.
+    pub integrator: IntegratorKind,
+    /// Image width in pixels (≥ 1).
+    pub width: u32,
+    /// Image height in pixels (≥ 1).
+    pub height: u32,
+    /// Maximum number of path segments counted from the camera (SCENES.md,
+    /// Mitsuba 3's `max_depth`): 1 = only emitters seen directly, 2 = plus
+    /// direct lighting, …; 0 renders black; [`UNBOUNDED_DEPTH`] = no limit.
+    pub max_depth: u32,
+    /// Seed of all random streams.
+    pub seed: u64,
+    /// Worker threads of the renderer's own pool; 0 = all cores. The image
+    /// does not depend on it (bit for bit).
+    pub threads: usize,
+}
+
+impl Default for RenderSettings {
+    /// MIS, 512×512, `max_depth` 8, seed 0, all cores.
+    fn default() -> Self {
+        Self {
+            integrator: IntegratorKind::Mis,
+            width: 512,
+            height: 512,
+            max_depth: 8,
+            seed: 0,
+            threads: 0,
+        }
+    }
+}
+
+/// When [`render`](crate::render) stops. Every budget ends on a whole pass
+/// (one sample per pixel over the whole image).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    /// Exactly this many samples per pixel (passes).
+    Spp(u32),
+    /// Stop after the pass during which this much time has run out (at least one pass).
+    Time(Duration),
+    /// Average rays per pixel, all kinds (camera + extension + shadow): keep
+    /// rendering passes until total rays / (width·height) ≥ this (at least one pass).
+    RayBudget(f64),
+}
+
+/// Deliberately wrong estimator variants, for the statistical tests only:
+/// they prove that the tests can fail.
+#[doc(hidden)]
+#[cfg(feature = "bias-injection")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Bias {
+    /// The correct estimators.
+    #[default]
+    None,
+    /// NEE also adds emission hit after a non-delta bounce: direct light counted twice.
+    NeeDoubleCountEmission,
+    /// NEE forgets to divide the light sample by its area density.
+    NeeForgetLightPdf,
+    /// MIS gives emission hit by a BSDF-sampled ray weight 1 (forgets the
+    /// power heuristic there), so the weights no longer sum to 1.
+    MisUnweightedEmitterHit,
+}

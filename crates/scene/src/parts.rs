@@ -1,0 +1,297 @@
+//! A scene under construction: what each loader produces, before the BVH and
+//! the light sampler are built. The manifest merges several of these.
+
+use std::path::Path;
+
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use lumis_geometry::{Accel, TriangleMesh};
+use lumis_materials::Material;
+
+use crate::{Camera, LightSampler, LoadOptions, RenderDefaults, Scene, SceneError, Texture};
+
+/// Upper bound on the triangles of one scene (after instancing): beyond this a
+/// file is taken to be malformed rather than allocated.
+pub(crate) const MAX_TRIANGLES: usize = 1 << 27;
+
+/// The triangle soup, with the same layout as [`TriangleMesh`].
+#[derive(Clone, Debug, Default)]
+pub(crate) struct MeshData {
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    pub uvs: Vec<Vec2>,
+    pub triangles: Vec<[u32; 3]>,
+    pub material: Vec<u32>,
+    pub object: Vec<u32>,
+    pub object_names: Vec<String>,
+}
+
+impl MeshData {
+    pub fn from_mesh(m: TriangleMesh) -> MeshData {
+        MeshData {
+            positions: m.positions,
+            normals: m.normals,
+            uvs: m.uvs,
+            triangles: m.triangles,
+            material: m.material,
+            object: m.object,
+            object_names: m.object_names,
+        }
+    }
+
+    pub fn into_mesh(self) -> TriangleMesh {
+        TriangleMesh {
+            positions: self.positions,
+            normals: self.normals,
+            uvs: self.uvs,
+            triangles: self.triangles,
+            material: self.material,
+            object: self.object,
+            object_names: self.object_names,
+        }
+    }
+
+    /// Start a new object; returns its id.
+    pub fn add_object(&mut self, name: String) -> u32 {
+        self.object_names.push(name);
+        (self.object_names.len() - 1) as u32
+    }
+}
+
+/// A loaded but not yet finished scene.
+#[derive(Debug, Default)]
+pub(crate) struct Parts {
+    pub mesh: MeshData,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    pub camera: Option<Camera>,
+    pub warnings: Vec<String>,
+    pub defaults: RenderDefaults,
+}
+
+/// Dispatch on the extension.
+pub(crate) fn load_parts(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("gltf") | Some("glb") => crate::gltf_loader::load(path, opts),
+        Some("obj") => crate::obj_loader::load(path, opts),
+        Some("toml") => crate::manifest::load(path, opts),
+        _ => {
+            // Report a missing file as such rather than as a format problem.
+            if !path.exists() {
+                return Err(SceneError::io(
+                    path,
+                    std::io::Error::new(std::io::ErrorKind::NotFound, "file not found"),
+                ));
+            }
+            Err(SceneError::UnsupportedFormat {
+                path: path.to_path_buf(),
+            })
+        }
+    }
+}
+
+impl Parts {
+    /// Append `other` transformed by `m` (positions by `m`, shading normals by
+    /// its inverse transpose; a mirroring transform flips the winding so the
+    /// geometric normal keeps its side). The camera of `other` is transformed
+    /// too and kept if `self` has none.
+    pub fn append(&mut self, other: Parts, m: &Mat4, path: &Path) -> Result<(), SceneError> {
+        let Parts {
+            mesh,
+            materials,
+            textures,
+            camera,
+            warnings,
+            defaults: _,
+        } = other;
+        if self.mesh.triangles.len() + mesh.triangles.len() > MAX_TRIANGLES {
+            return Err(SceneError::invalid(
+                path,
+                "more than 2^27 triangles in the scene",
+            ));
+        }
+        let vbase = self.mesh.positions.len() as u32;
+        let mbase = self.materials.len() as u32;
+        let tbase = self.textures.len() as u32;
+        let obase = self.mesh.object_names.len() as u32;
+        let normal_m = Mat3::from_mat4(*m).inverse().transpose();
+        let flip = Mat3::from_mat4(*m).determinant() < 0.0;
+        self.mesh
+            .positions
+            .extend(mesh.positions.iter().map(|&p| m.transform_point3(p)));
+        self.mesh.normals.extend(mesh.normals.iter().map(|&n| {
+            if n == Vec3::ZERO {
+                n
+            } else {
+                (normal_m * n).try_normalize().unwrap_or(Vec3::ZERO)
+            }
+        }));
+        self.mesh.uvs.extend_from_slice(&mesh.uvs);
+        self.mesh.triangles.extend(mesh.triangles.iter().map(|t| {
+            let t = [t[0] + vbase, t[1] + vbase, t[2] + vbase];
+            if flip { [t[0], t[2], t[1]] } else { t }
+        }));
+        self.mesh
+            .material
+            .extend(mesh.material.iter().map(|&i| i + mbase));
+        self.mesh
+            .object
+            .extend(mesh.object.iter().map(|&i| i + obase));
+        self.mesh.object_names.extend(mesh.object_names);
+        self.materials.extend(materials.into_iter().map(|mut mat| {
+            mat.base_color_texture = mat.base_color_texture.map(|t| t + tbase);
+            mat
+        }));
+        self.textures.extend(textures);
+        if self.camera.is_none()
+            && let Some(c) = camera
+        {
+            let world = Mat4::from_cols(
+                m.transform_vector3(c.right()).extend(0.0),
+                m.transform_vector3(c.up).extend(0.0),
+                m.transform_vector3(-c.forward).extend(0.0),
+                m.transform_point3(c.position).extend(1.0),
+            );
+            let mut t = Camera::from_world_matrix(&world, c.yfov, c.aspect);
+            t.name = c.name;
+            self.camera = Some(t);
+        }
+        self.warnings.extend(warnings);
+        Ok(())
+    }
+
+    /// Validate, frame a camera if there is none, and build the BVH and lights.
+    pub fn into_scene(mut self, path: &Path) -> Result<Scene, SceneError> {
+        let n_v = self.mesh.positions.len();
+        let n_t = self.mesh.triangles.len();
+        if n_t == 0 {
+            return Err(SceneError::Empty {
+                path: path.to_path_buf(),
+            });
+        }
+        // Fill optional per-vertex attributes so the layout invariants hold.
+        if self.mesh.normals.len() != n_v {
+            if self.mesh.normals.is_empty() {
+                self.mesh.normals = vec![Vec3::ZERO; n_v];
+            } else {
+                return Err(SceneError::invalid(
+                    path,
+                    "normals and positions differ in length",
+                ));
+            }
+        }
+        if self.mesh.uvs.len() != n_v {
+            if self.mesh.uvs.is_empty() {
+                self.mesh.uvs = vec![Vec2::ZERO; n_v];
+            } else {
+                return Err(SceneError::invalid(
+                    path,
+                    "uvs and positions differ in length",
+                ));
+            }
+        }
+        if self.mesh.material.len() != n_t {
+            return Err(SceneError::invalid(path, "per-triangle materials missing"));
+        }
+        if self.mesh.object.len() != n_t {
+            if self.mesh.object.is_empty() {
+                self.mesh.object = vec![0; n_t];
+            } else {
+                return Err(SceneError::invalid(path, "per-triangle objects missing"));
+            }
+        }
+        if self.materials.is_empty() {
+            return Err(SceneError::invalid(path, "no materials"));
+        }
+        let n_o = self.mesh.object.iter().copied().max().unwrap_or(0) as usize + 1;
+        while self.mesh.object_names.len() < n_o {
+            let i = self.mesh.object_names.len();
+            self.mesh.object_names.push(format!("object {i}"));
+        }
+        if let Some(i) = self.mesh.positions.iter().position(|p| !p.is_finite()) {
+            return Err(SceneError::invalid(
+                path,
+                format!("vertex {i} has a non-finite position"),
+            ));
+        }
+        for n in &mut self.mesh.normals {
+            if !n.is_finite() {
+                *n = Vec3::ZERO;
+            }
+        }
+        for uv in &mut self.mesh.uvs {
+            if !uv.is_finite() {
+                *uv = Vec2::ZERO;
+            }
+        }
+        for (i, t) in self.mesh.triangles.iter().enumerate() {
+            if t.iter().any(|&v| v as usize >= n_v) {
+                return Err(SceneError::invalid(
+                    path,
+                    format!("triangle {i} has a vertex index out of range ({n_v} vertices)"),
+                ));
+            }
+        }
+        if let Some(i) = self
+            .mesh
+            .material
+            .iter()
+            .position(|&m| m as usize >= self.materials.len())
+        {
+            return Err(SceneError::invalid(
+                path,
+                format!("triangle {i} has a material index out of range"),
+            ));
+        }
+        for m in &self.materials {
+            if let Err(e) = m.bsdf.validate() {
+                return Err(SceneError::invalid(
+                    path,
+                    format!("material '{}': {e}", m.name),
+                ));
+            }
+            if !(m.emission.is_finite() && m.emission.min_element() >= 0.0) {
+                return Err(SceneError::invalid(
+                    path,
+                    format!(
+                        "material '{}': emission {:?} must be finite and >= 0",
+                        m.name, m.emission
+                    ),
+                ));
+            }
+            if let Some(t) = m.base_color_texture
+                && t as usize >= self.textures.len()
+            {
+                return Err(SceneError::invalid(
+                    path,
+                    format!("material '{}': texture index out of range", m.name),
+                ));
+            }
+        }
+
+        let mesh = self.mesh.into_mesh();
+        let camera = match self.camera {
+            Some(c) => c,
+            None => {
+                let (min, max) = mesh.bounds();
+                Camera::frame_bounds(min, max)
+            }
+        };
+        let lights = LightSampler::build(&mesh, &self.materials);
+        let accel = Accel::build(&mesh);
+        Ok(Scene {
+            mesh,
+            accel,
+            materials: self.materials,
+            textures: self.textures,
+            camera,
+            lights,
+            warnings: self.warnings,
+            defaults: self.defaults,
+            path: path.to_path_buf(),
+        })
+    }
+}

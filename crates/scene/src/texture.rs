@@ -1,0 +1,217 @@
+//! Colour textures: decoded once to linear RGB, sampled bilinearly.
+//!
+//! Texture coordinates follow glTF: (0, 0) is the top-left corner of the
+//! image (the first pixel in memory), u to the right, v down. The OBJ loader
+//! flips v on load (OBJ's v points up) so one convention holds everywhere.
+
+use glam::{Vec2, Vec3};
+use lumis_materials::Rgb;
+
+/// How a coordinate outside [0, 1] is wrapped (glTF sampler wrap modes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Wrap {
+    /// Tile the image (glTF REPEAT, 10497; the default).
+    #[default]
+    Repeat,
+    /// Clamp to the edge texel (glTF CLAMP_TO_EDGE, 33071).
+    Clamp,
+    /// Tile with every other copy mirrored (glTF MIRRORED_REPEAT, 33648).
+    Mirror,
+}
+
+impl Wrap {
+    /// Map a texel index into [0, n).
+    #[inline]
+    fn apply(self, i: i64, n: i64) -> usize {
+        let j = match self {
+            Wrap::Repeat => i.rem_euclid(n),
+            Wrap::Clamp => i.clamp(0, n - 1),
+            Wrap::Mirror => {
+                let m = i.rem_euclid(2 * n);
+                if m >= n { 2 * n - 1 - m } else { m }
+            }
+        };
+        j as usize
+    }
+}
+
+/// A linear-RGB image with wrap modes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    /// Where it came from (file name or glTF image name), for messages.
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    /// Row-major, top row first, linear Rec. 709 RGB.
+    pub pixels: Vec<Rgb>,
+    pub wrap_u: Wrap,
+    pub wrap_v: Wrap,
+}
+
+/// The sRGB electro-optical transfer function (IEC 61966-2-1): encoded value
+/// in [0, 1] to linear.
+#[inline]
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+impl Texture {
+    /// A texture from linear pixels. Returns `None` if the size does not match
+    /// or is zero.
+    pub fn new(
+        name: impl Into<String>,
+        width: u32,
+        height: u32,
+        pixels: Vec<Rgb>,
+    ) -> Option<Texture> {
+        if width == 0 || height == 0 || pixels.len() != width as usize * height as usize {
+            return None;
+        }
+        Some(Texture {
+            name: name.into(),
+            width,
+            height,
+            pixels,
+            wrap_u: Wrap::Repeat,
+            wrap_v: Wrap::Repeat,
+        })
+    }
+
+    /// A 1×1 texture of one colour.
+    pub fn constant(name: impl Into<String>, c: Rgb) -> Texture {
+        Texture::new(name, 1, 1, vec![c]).expect("1x1 is a valid size")
+    }
+
+    /// Texel (x, y) after wrapping.
+    #[inline]
+    fn texel(&self, x: i64, y: i64) -> Rgb {
+        let xi = self.wrap_u.apply(x, self.width as i64);
+        let yi = self.wrap_v.apply(y, self.height as i64);
+        self.pixels[yi * self.width as usize + xi]
+    }
+
+    /// Bilinear lookup at `uv` with texel centres at half-integers, wrap modes
+    /// applied to each of the four texels. Non-finite coordinates read (0, 0).
+    ///
+    /// ```
+    /// use glam::{Vec2, Vec3};
+    /// use lumis_scene::Texture;
+    /// let t = Texture::new("t", 2, 1, vec![Vec3::ZERO, Vec3::ONE]).unwrap();
+    /// // Halfway between the two texel centres.
+    /// assert!((t.sample(Vec2::new(0.5, 0.5)) - Vec3::splat(0.5)).length() < 1e-6);
+    /// ```
+    #[inline]
+    pub fn sample(&self, uv: Vec2) -> Rgb {
+        let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
+        // Keep the float-to-int conversion in range for absurd coordinates:
+        // wrap repeat/mirror coordinates first (period 2 covers both).
+        let reduce = |c: f32, w: Wrap| match w {
+            Wrap::Clamp => c.clamp(-1.0, 2.0),
+            _ => c - 2.0 * (c * 0.5).floor(),
+        };
+        let x = reduce(uv.x, self.wrap_u) * self.width as f32 - 0.5;
+        let y = reduce(uv.y, self.wrap_v) * self.height as f32 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let a = self.texel(x0, y0);
+        let b = self.texel(x0 + 1, y0);
+        let c = self.texel(x0, y0 + 1);
+        let d = self.texel(x0 + 1, y0 + 1);
+        let top = a + (b - a) * fx;
+        let bottom = c + (d - c) * fx;
+        top + (bottom - top) * fy
+    }
+
+    /// The mean texel value (used to approximate emissive textures).
+    pub fn mean(&self) -> Rgb {
+        let sum: glam::DVec3 = self.pixels.iter().map(|p| p.as_dvec3()).sum();
+        (sum / self.pixels.len().max(1) as f64).as_vec3()
+    }
+
+    /// Decode an encoded PNG or JPEG image (sRGB) to a linear texture.
+    ///
+    /// Decoding is bounded (at most 16384 pixels a side, 1 GiB of decoder
+    /// memory) so a corrupt header claiming a huge image fails cleanly.
+    pub fn decode_srgb(name: impl Into<String>, bytes: &[u8]) -> Result<Texture, String> {
+        let name = name.into();
+        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| format!("image '{name}': {e}"))?;
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(16384);
+        limits.max_image_height = Some(16384);
+        limits.max_alloc = Some(1 << 30);
+        reader.limits(limits);
+        let img = reader
+            .decode()
+            .map_err(|e| format!("image '{name}': {e}"))?;
+        let rgb = img.to_rgb32f();
+        let (w, h) = (rgb.width(), rgb.height());
+        let pixels = rgb
+            .pixels()
+            .map(|p| {
+                Vec3::new(
+                    srgb_to_linear(p[0]),
+                    srgb_to_linear(p[1]),
+                    srgb_to_linear(p[2]),
+                )
+            })
+            .collect();
+        Texture::new(name.clone(), w, h, pixels)
+            .ok_or_else(|| format!("image '{name}': empty image"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp() -> Texture {
+        // 4×1: texel i has value i.
+        Texture::new("r", 4, 1, (0..4).map(|i| Vec3::splat(i as f32)).collect()).unwrap()
+    }
+
+    #[test]
+    fn wrap_modes() {
+        assert_eq!(Wrap::Repeat.apply(-1, 4), 3);
+        assert_eq!(Wrap::Repeat.apply(5, 4), 1);
+        assert_eq!(Wrap::Clamp.apply(-3, 4), 0);
+        assert_eq!(Wrap::Clamp.apply(9, 4), 3);
+        assert_eq!(Wrap::Mirror.apply(-1, 4), 0);
+        assert_eq!(Wrap::Mirror.apply(4, 4), 3);
+        assert_eq!(Wrap::Mirror.apply(7, 4), 0);
+        assert_eq!(Wrap::Mirror.apply(8, 4), 0);
+    }
+
+    #[test]
+    fn bilinear_and_wrap_sampling() {
+        let mut t = ramp();
+        // Texel centre of texel 1 is u = 1.5/4.
+        assert!((t.sample(Vec2::new(1.5 / 4.0, 0.5)).x - 1.0).abs() < 1e-5);
+        assert!((t.sample(Vec2::new(2.0 / 4.0, 0.5)).x - 1.5).abs() < 1e-5);
+        // Repeat: u = 0 blends texel 3 and texel 0.
+        assert!((t.sample(Vec2::new(0.0, 0.5)).x - 1.5).abs() < 1e-5);
+        t.wrap_u = Wrap::Clamp;
+        assert!((t.sample(Vec2::new(0.0, 0.5)).x - 0.0).abs() < 1e-5);
+        assert!((t.sample(Vec2::new(7.0, 0.5)).x - 3.0).abs() < 1e-5);
+        t.wrap_u = Wrap::Mirror;
+        assert!((t.sample(Vec2::new(0.0, 0.5)).x - 0.0).abs() < 1e-5);
+        assert!((t.sample(Vec2::new(1.0 + 0.5 / 4.0, 0.5)).x - 3.0).abs() < 1e-5);
+        for u in [f32::NAN, f32::INFINITY, -1e30, 1e30] {
+            assert!(t.sample(Vec2::new(u, u)).is_finite());
+        }
+    }
+
+    #[test]
+    fn srgb_decode() {
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-6);
+        assert!((srgb_to_linear(0.5) - 0.214).abs() < 1e-3);
+        assert!(Texture::decode_srgb("bad", b"not an image").is_err());
+    }
+}
