@@ -378,3 +378,32 @@ fn accel_is_send_sync() {
     check::<Accel>();
     check::<TriangleMesh>();
 }
+
+#[test]
+fn bunny_matches_brute_force() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/scenes/bunny/bunny.obj");
+    let Some(mesh) = lumis_geometry::test_util::load_obj_positions(&path) else {
+        eprintln!("note: {} not found, skipping", path.display());
+        return;
+    };
+    assert_eq!(mesh.len(), 27_864);
+    let accel = Accel::build(&mesh);
+    let (lo, hi) = mesh.bounds();
+    let c = 0.5 * (lo + hi);
+    let r = (hi - lo).length();
+    let mut rng = Pcg32::new(17, 0);
+    for _ in 0..200 {
+        let o = c + unit_sphere(&mut rng) * r;
+        let target =
+            c + (Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5) * (hi - lo);
+        let ray = Ray::new(o, target - o);
+        let got = accel.intersect(&ray).map(|h| h.t as f64);
+        let want = brute_force(&mesh, &ray).map(|w| w.1);
+        match (got, want) {
+            (Some(g), Some(w)) => assert!((g - w).abs() < 1e-4 * w.max(1.0)),
+            (None, None) => {}
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -14,7 +14,7 @@ use proptest::test_runner::RngSeed;
 fn config(cases: u32) -> ProptestConfig {
     ProptestConfig {
         cases,
-        rng_seed: RngSeed::Fixed(0x6c75_6d69_73),
+        rng_seed: RngSeed::Fixed(0x006c_756d_6973),
         failure_persistence: None,
         ..ProptestConfig::default()
     }
