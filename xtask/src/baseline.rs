@@ -38,6 +38,8 @@ pub struct Entry {
     pub height: u32,
     pub seed: u64,
     pub rel_mse: f64,
+    /// relMSE without the worst 0.1 % of pixels: what the checks compare.
+    pub rel_mse_trimmed: f64,
     pub mse: f64,
     pub mae: f64,
     pub spp: u32,
@@ -83,8 +85,10 @@ impl Baseline {
         if !path.exists() {
             return Ok(None);
         }
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let b = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let b =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
         Ok(Some(b))
     }
 
@@ -101,7 +105,8 @@ impl Baseline {
     /// Replaces the entries measured in this run (same keys) and keeps the
     /// rest, sorted for stable diffs.
     pub fn merged(&self, fresh: &[Entry], commit: &str) -> Baseline {
-        let mut map: BTreeMap<Key, Entry> = self.entries.iter().map(|e| (e.key(), e.clone())).collect();
+        let mut map: BTreeMap<Key, Entry> =
+            self.entries.iter().map(|e| (e.key(), e.clone())).collect();
         for e in fresh {
             map.insert(e.key(), e.clone());
         }
@@ -138,16 +143,16 @@ pub fn compare(fresh: &[Entry], baseline: &Baseline) -> (Vec<Failure>, Vec<Strin
                 e.scene, e.integrator, e.budget, e.width, e.height
             )),
             Some(b) => {
-                let ratio = e.rel_mse / b.rel_mse.max(1e-300);
-                if !(ratio <= RATIO_TOLERANCE) {
+                let ratio = e.rel_mse_trimmed / b.rel_mse_trimmed.max(1e-300);
+                if ratio.is_nan() || ratio > RATIO_TOLERANCE {
                     failures.push(Failure {
                         scene: e.scene.clone(),
                         integrator: e.integrator.clone(),
                         budget: Some(e.budget),
                         what: "relMSE worse than baseline".into(),
                         by_how_much: format!(
-                            "{:.4e} vs {:.4e}: x{ratio:.2} > x{RATIO_TOLERANCE}",
-                            e.rel_mse, b.rel_mse
+                            "trimmed relMSE {:.4e} vs {:.4e}: x{ratio:.2} > x{RATIO_TOLERANCE}",
+                            e.rel_mse_trimmed, b.rel_mse_trimmed
                         ),
                     });
                 }
@@ -160,15 +165,21 @@ pub fn compare(fresh: &[Entry], baseline: &Baseline) -> (Vec<Failure>, Vec<Strin
 /// The convergence check of one scene × integrator ladder: the log–log slope
 /// of relMSE against the budget.
 pub fn slope_check(ladder: &[&Entry]) -> Option<Failure> {
-    let pts: Vec<(f64, f64)> = ladder.iter().map(|e| (e.budget, e.rel_mse)).collect();
+    let pts: Vec<(f64, f64)> = ladder
+        .iter()
+        .map(|e| (e.budget, e.rel_mse_trimmed))
+        .collect();
     let first = ladder.first()?;
     let fit = crate::stats::fit_loglog(&pts)?;
-    (!(fit.slope <= SLOPE_MAX)).then(|| Failure {
+    (fit.slope.is_nan() || fit.slope > SLOPE_MAX).then(|| Failure {
         scene: first.scene.clone(),
         integrator: first.integrator.clone(),
         budget: None,
         what: "relMSE does not fall with the budget".into(),
-        by_how_much: format!("log-log slope {:.2} > {SLOPE_MAX} (unbiased: -1)", fit.slope),
+        by_how_much: format!(
+            "log-log slope {:.2} > {SLOPE_MAX} (unbiased: -1)",
+            fit.slope
+        ),
     })
 }
 
@@ -185,6 +196,7 @@ mod tests {
             height: 64,
             seed: 1,
             rel_mse,
+            rel_mse_trimmed: rel_mse,
             mse: rel_mse,
             mae: rel_mse,
             spp: 1,
@@ -195,7 +207,8 @@ mod tests {
 
     #[test]
     fn round_trip_and_merge() {
-        let b = Baseline::default().merged(&[entry("mis", 16.0, 0.1), entry("nee", 16.0, 0.2)], "abc");
+        let b =
+            Baseline::default().merged(&[entry("mis", 16.0, 0.1), entry("nee", 16.0, 0.2)], "abc");
         let dir = std::env::temp_dir().join(format!("xtask-bl-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("b.json");
@@ -225,10 +238,17 @@ mod tests {
 
     #[test]
     fn slope_check_catches_plateau() {
-        let good = [entry("mis", 16.0, 0.16), entry("mis", 64.0, 0.04), entry("mis", 256.0, 0.011)];
+        let good = [
+            entry("mis", 16.0, 0.16),
+            entry("mis", 64.0, 0.04),
+            entry("mis", 256.0, 0.011),
+        ];
         assert!(slope_check(&good.iter().collect::<Vec<_>>()).is_none());
         // A bias of relMSE 0.03 under the noise: the error plateaus.
-        let biased: Vec<Entry> = [16.0, 64.0, 256.0].iter().map(|&b| entry("nee", b, 0.03 + 1.0 / b)).collect();
+        let biased: Vec<Entry> = [16.0, 64.0, 256.0]
+            .iter()
+            .map(|&b| entry("nee", b, 0.03 + 1.0 / b))
+            .collect();
         let f = slope_check(&biased.iter().collect::<Vec<_>>()).unwrap();
         assert!(f.by_how_much.contains("slope"), "{f:?}");
     }

@@ -32,7 +32,9 @@ pub fn parse_integrator(name: &str) -> Result<IntegratorKind> {
 /// The scenes directory: `scenes/` at the workspace root, or
 /// `$XTASK_SCENES_DIR` (development: there `.obj` files count as scenes too).
 pub fn scenes_dir() -> PathBuf {
-    std::env::var_os("XTASK_SCENES_DIR").map(PathBuf::from).unwrap_or_else(|| crate::workspace_root().join("scenes"))
+    std::env::var_os("XTASK_SCENES_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| crate::workspace_root().join("scenes"))
 }
 
 /// The `.gltf`/`.glb` scenes of a directory, by name (file stem), sorted.
@@ -40,9 +42,19 @@ pub fn scene_files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
     let mut out = Vec::new();
     for entry in std::fs::read_dir(dir).with_context(|| format!("listing {}", dir.display()))? {
         let path = entry?.path();
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or_default();
-        if ext == "gltf" || ext == "glb" || (ext == "obj" && std::env::var_os("XTASK_SCENES_DIR").is_some()) {
-            let name = path.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or_default();
+        if ext == "gltf"
+            || ext == "glb"
+            || (ext == "obj" && std::env::var_os("XTASK_SCENES_DIR").is_some())
+        {
+            let name = path
+                .file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned();
             out.push((name, path));
         }
     }
@@ -55,7 +67,10 @@ pub fn select_scenes(dir: &Path, names: &[String]) -> Result<Vec<(String, PathBu
     let all = scene_files(dir)?;
     if names.is_empty() {
         if all.is_empty() {
-            anyhow::bail!("no .gltf scenes in {} (run `cargo xtask scenes`)", dir.display());
+            anyhow::bail!(
+                "no .gltf scenes in {} (run `cargo xtask scenes`)",
+                dir.display()
+            );
         }
         return Ok(all);
     }
@@ -80,7 +95,11 @@ pub fn load_scene(path: &Path) -> Result<Scene> {
 /// Image height for a width, from the camera's aspect ratio (square
 /// without one), rounded to even so that 2× downsampling stays exact.
 pub fn height_for(scene: &Scene, width: u32) -> u32 {
-    let aspect = scene.camera.aspect.filter(|a| a.is_finite() && *a > 0.0).unwrap_or(1.0);
+    let aspect = scene
+        .camera
+        .aspect
+        .filter(|a| a.is_finite() && *a > 0.0)
+        .unwrap_or(1.0);
     let h = (width as f32 / aspect).round() as u32;
     (h + (h & 1)).max(2)
 }
@@ -117,9 +136,19 @@ pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
         threads: 0,
     };
     let cancel = AtomicBool::new(false);
-    let r = render(scene, &settings, budget, &cancel, |_| {}).map_err(|e| anyhow!("render failed: {e}"))?;
-    let image = Img { width: r.image.width as usize, height: r.image.height as usize, pixels: r.image.pixels };
-    Ok(Rendered { image, rays: r.counts.total(), spp: r.spp, elapsed: r.elapsed })
+    let r = render(scene, &settings, budget, &cancel, |_| {})
+        .map_err(|e| anyhow!("render failed: {e}"))?;
+    let image = Img {
+        width: r.image.width as usize,
+        height: r.image.height as usize,
+        pixels: r.image.pixels,
+    };
+    Ok(Rendered {
+        image,
+        rays: r.counts.total(),
+        spp: r.spp,
+        elapsed: r.elapsed,
+    })
 }
 
 /// `batches` independent renders (seeds `job.seed + k`) of `budget` each:
@@ -141,9 +170,19 @@ pub fn render_batches(
     let mut stats = BatchStats::new(job.width as usize, job.height as usize);
     let (mut rays, mut spp, mut elapsed) = (0u64, 0u64, Duration::ZERO);
     for k in 0..batches {
-        let r = render_one(scene, Job { seed: job.seed + k as u64, ..job }, budget)?;
+        let r = render_one(
+            scene,
+            Job {
+                seed: job.seed + k as u64,
+                ..job
+            },
+            budget,
+        )?;
         if r.image.has_non_finite() {
-            anyhow::bail!("render produced NaN or infinity (seed {})", job.seed + k as u64);
+            anyhow::bail!(
+                "render produced NaN or infinity (seed {})",
+                job.seed + k as u64
+            );
         }
         stats.add(&r.image);
         rays += r.rays;
@@ -151,5 +190,10 @@ pub fn render_batches(
         elapsed += r.elapsed;
         progress(k + 1);
     }
-    Ok(Batched { stats, rays, spp, elapsed })
+    Ok(Batched {
+        stats,
+        rays,
+        spp,
+        elapsed,
+    })
 }

@@ -16,7 +16,11 @@ pub struct Img {
 
 impl Img {
     pub fn new(width: usize, height: usize) -> Img {
-        Img { width, height, pixels: vec![Vec3::ZERO; width * height] }
+        Img {
+            width,
+            height,
+            pixels: vec![Vec3::ZERO; width * height],
+        }
     }
 
     pub fn from_fn(width: usize, height: usize, mut f: impl FnMut(usize, usize) -> Vec3) -> Img {
@@ -26,7 +30,11 @@ impl Img {
                 pixels.push(f(x, y));
             }
         }
-        Img { width, height, pixels }
+        Img {
+            width,
+            height,
+            pixels,
+        }
     }
 
     #[inline]
@@ -40,7 +48,11 @@ impl Img {
     /// 128² reference serves 64² regression renders without re-rendering.
     pub fn downsample(&self, factor: usize) -> Result<Img> {
         if factor == 0 || self.width % factor != 0 || self.height % factor != 0 {
-            bail!("cannot downsample {}x{} by {factor}", self.width, self.height);
+            bail!(
+                "cannot downsample {}x{} by {factor}",
+                self.width,
+                self.height
+            );
         }
         let (w, h) = (self.width / factor, self.height / factor);
         let norm = 1.0 / (factor * factor) as f32;
@@ -80,7 +92,11 @@ impl Img {
             );
         }
         let f = self.width / width;
-        if variance { self.downsample_variance(f) } else { self.downsample(f) }
+        if variance {
+            self.downsample_variance(f)
+        } else {
+            self.downsample(f)
+        }
     }
 
     pub fn has_non_finite(&self) -> bool {
@@ -124,8 +140,16 @@ pub fn read_exr(path: &Path) -> Result<Img> {
 /// The sRGB transfer function (IEC 61966-2-1), input clamped to [0, 1].
 #[inline]
 pub fn srgb_encode(v: f32) -> u8 {
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
-    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let s = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
     (s * 255.0 + 0.5) as u8
 }
 
@@ -134,7 +158,13 @@ pub fn to_srgb8(img: &Img, exposure: f32) -> Vec<u8> {
     let k = exposure.exp2();
     img.pixels
         .iter()
-        .flat_map(|p| [srgb_encode(p.x * k), srgb_encode(p.y * k), srgb_encode(p.z * k)])
+        .flat_map(|p| {
+            [
+                srgb_encode(p.x * k),
+                srgb_encode(p.y * k),
+                srgb_encode(p.z * k),
+            ]
+        })
         .collect()
 }
 
@@ -142,10 +172,18 @@ pub fn to_srgb8(img: &Img, exposure: f32) -> Vec<u8> {
 /// that noise stays visible in the report.
 pub fn write_png(path: &Path, img: &Img, exposure: f32, scale: usize) -> Result<()> {
     let scale = scale.max(1);
-    let big = Img::from_fn(img.width * scale, img.height * scale, |x, y| img.get(x / scale, y / scale));
+    let big = Img::from_fn(img.width * scale, img.height * scale, |x, y| {
+        img.get(x / scale, y / scale)
+    });
     let bytes = to_srgb8(&big, exposure);
-    image::save_buffer(path, &bytes, big.width as u32, big.height as u32, image::ColorType::Rgb8)
-        .with_context(|| format!("writing {}", path.display()))
+    image::save_buffer(
+        path,
+        &bytes,
+        big.width as u32,
+        big.height as u32,
+        image::ColorType::Rgb8,
+    )
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Places images side by side with a `gap`-pixel white separator.
@@ -171,7 +209,9 @@ mod tests {
 
     #[test]
     fn exr_round_trip_is_lossless() {
-        let img = Img::from_fn(17, 9, |x, y| Vec3::new(x as f32 * 0.37, y as f32 * 1e-3, 1e4 / (1 + x + y) as f32));
+        let img = Img::from_fn(17, 9, |x, y| {
+            Vec3::new(x as f32 * 0.37, y as f32 * 1e-3, 1e4 / (1 + x + y) as f32)
+        });
         let dir = std::env::temp_dir().join(format!("xtask-exr-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("a.exr");
@@ -187,7 +227,9 @@ mod tests {
         let d = img.downsample(2).unwrap();
         assert_eq!((d.width, d.height), (2, 1));
         assert_eq!(d.get(0, 0), Vec3::splat((0.0 + 1.0 + 4.0 + 5.0) / 4.0));
-        let v = Img::from_fn(2, 2, |_, _| Vec3::ONE).downsample_variance(2).unwrap();
+        let v = Img::from_fn(2, 2, |_, _| Vec3::ONE)
+            .downsample_variance(2)
+            .unwrap();
         assert_eq!(v.get(0, 0), Vec3::splat(0.25));
         assert!(img.downsample(3).is_err());
         assert!(img.fit_to(3, 1, false).is_err());

@@ -87,7 +87,12 @@ fn main() -> anyhow::Result<()> {
         Command::Scenes { out } => {
             scenes::run(&out.unwrap_or_else(|| workspace_root().join("scenes")))
         }
-        Command::Reference { scenes, width, spp, batches } => reference::run(&reference::RefArgs {
+        Command::Reference {
+            scenes,
+            width,
+            spp,
+            batches,
+        } => reference::run(&reference::RefArgs {
             scenes,
             width,
             spp,
@@ -95,9 +100,22 @@ fn main() -> anyhow::Result<()> {
             scenes_dir: engine::scenes_dir(),
             out_dir: engine::scenes_dir().join("refs"),
         }),
-        Command::Render { quick, bless, update_docs, scenes, integrators, seed_spread } => {
-            let passed =
-                regress::run(&regress::RenderArgs { quick, bless, update_docs, scenes, integrators, seed_spread })?;
+        Command::Render {
+            quick,
+            bless,
+            update_docs,
+            scenes,
+            integrators,
+            seed_spread,
+        } => {
+            let passed = regress::run(&regress::RenderArgs {
+                quick,
+                bless,
+                update_docs,
+                scenes,
+                integrators,
+                seed_spread,
+            })?;
             if !passed {
                 std::process::exit(1);
             }

@@ -43,17 +43,26 @@ const FONT_CANDIDATES: &[&str] = &[
 ];
 
 fn find_font_file() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("LUMIS_FONT").map(PathBuf::from).filter(|p| p.is_file()) {
+    if let Some(p) = std::env::var_os("LUMIS_FONT")
+        .map(PathBuf::from)
+        .filter(|p| p.is_file())
+    {
         return Some(p);
     }
-    if let Some(p) = FONT_CANDIDATES.iter().map(PathBuf::from).find(|p| p.is_file()) {
+    if let Some(p) = FONT_CANDIDATES
+        .iter()
+        .map(PathBuf::from)
+        .find(|p| p.is_file())
+    {
         return Some(p);
     }
     // Any TrueType font under the usual root, breadth first, bounded.
     let mut dirs = vec![PathBuf::from("/usr/share/fonts")];
     let mut seen = 0;
     while let Some(d) = dirs.pop() {
-        let Ok(rd) = std::fs::read_dir(&d) else { continue };
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
         for e in rd.flatten() {
             seen += 1;
             if seen > 5000 {
@@ -62,7 +71,11 @@ fn find_font_file() -> Option<PathBuf> {
             let p = e.path();
             if p.is_dir() {
                 dirs.push(p);
-            } else if p.extension().and_then(|x| x.to_str()).is_some_and(|x| x.eq_ignore_ascii_case("ttf")) {
+            } else if p
+                .extension()
+                .and_then(|x| x.to_str())
+                .is_some_and(|x| x.eq_ignore_ascii_case("ttf"))
+            {
                 return Some(p);
             }
         }
@@ -116,7 +129,9 @@ where
     let mut b = ChartBuilder::on(area);
     b.margin(12);
     if text {
-        b.caption(title, ("sans-serif", 20)).x_label_area_size(40).y_label_area_size(64);
+        b.caption(title, ("sans-serif", 20))
+            .x_label_area_size(40)
+            .y_label_area_size(64);
     } else {
         b.x_label_area_size(4).y_label_area_size(4);
     }
@@ -125,10 +140,11 @@ where
         .map_err(|e| anyhow!("plot: {e}"))?;
     {
         let mut mesh = chart.configure_mesh();
-        mesh.light_line_style(RGBColor(235, 235, 235)).bold_line_style(RGBColor(200, 200, 200));
+        mesh.light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(200, 200, 200));
         if text {
             mesh.x_desc(x_desc)
-                .y_desc("relMSE")
+                .y_desc("relMSE (0.1% trimmed)")
                 .x_label_formatter(&|v| fmt_tick(*v))
                 .y_label_formatter(&|v| fmt_tick(*v))
                 .label_style(("sans-serif", 14));
@@ -139,13 +155,19 @@ where
     }
     for s in series {
         let c = colour(&s.label);
-        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.0 > 0.0 && p.1 > 0.0).collect();
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+            .collect();
         let line = chart
             .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
             .map_err(|e| anyhow!("plot: {e}"))?;
         if text {
-            line.label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+            line.label(s.label.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
+            });
         }
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
@@ -184,14 +206,30 @@ pub struct ConvergencePlot<'a> {
     pub vs_budget: &'a [Series],
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, p: &ConvergencePlot, text: bool) -> Result<()>
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    p: &ConvergencePlot,
+    text: bool,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
     let (l, r) = root.split_horizontally(root.dim_in_pixel().0 / 2);
-    panel(&l, &format!("{}: relMSE vs time", p.scene), "render time (s)", p.vs_time, text)?;
-    panel(&r, &format!("{}: relMSE vs ray budget", p.scene), "rays per pixel", p.vs_budget, text)?;
+    panel(
+        &l,
+        &format!("{}: relMSE vs time", p.scene),
+        "render time (s)",
+        p.vs_time,
+        text,
+    )?;
+    panel(
+        &r,
+        &format!("{}: relMSE vs ray budget", p.scene),
+        "rays per pixel",
+        p.vs_budget,
+        text,
+    )?;
     root.present().map_err(|e| anyhow!("plot: {e}"))?;
     Ok(())
 }
@@ -202,9 +240,17 @@ pub const PLOT_SIZE: (u32, u32) = (1000, 420);
 pub fn write_convergence(dir: &Path, stem: &str, p: &ConvergencePlot) -> Result<bool> {
     let text = ensure_font().is_some();
     let svg = dir.join(format!("{stem}.svg"));
-    draw(SVGBackend::new(&svg, PLOT_SIZE).into_drawing_area(), p, text)?;
+    draw(
+        SVGBackend::new(&svg, PLOT_SIZE).into_drawing_area(),
+        p,
+        text,
+    )?;
     let png = dir.join(format!("{stem}.png"));
-    draw(BitMapBackend::new(&png, PLOT_SIZE).into_drawing_area(), p, text)?;
+    draw(
+        BitMapBackend::new(&png, PLOT_SIZE).into_drawing_area(),
+        p,
+        text,
+    )?;
     Ok(text)
 }
 
@@ -212,7 +258,11 @@ pub fn write_convergence(dir: &Path, stem: &str, p: &ConvergencePlot) -> Result<
 #[cfg(test)]
 pub fn convergence_svg(p: &ConvergencePlot, text: bool) -> Result<String> {
     let mut s = String::new();
-    draw(SVGBackend::with_string(&mut s, PLOT_SIZE).into_drawing_area(), p, text)?;
+    draw(
+        SVGBackend::with_string(&mut s, PLOT_SIZE).into_drawing_area(),
+        p,
+        text,
+    )?;
     Ok(s)
 }
 
@@ -226,7 +276,10 @@ mod tests {
             .enumerate()
             .map(|(i, l)| Series {
                 label: l.to_string(),
-                points: [16.0, 64.0, 256.0].iter().map(|&b: &f64| (b, (i + 1) as f64 / b)).collect(),
+                points: [16.0, 64.0, 256.0]
+                    .iter()
+                    .map(|&b: &f64| (b, (i + 1) as f64 / b))
+                    .collect(),
             })
             .collect()
     }
@@ -234,12 +287,21 @@ mod tests {
     #[test]
     fn draws_without_text() {
         let s = demo();
-        let p = ConvergencePlot { scene: "demo", vs_time: &s, vs_budget: &s };
+        let p = ConvergencePlot {
+            scene: "demo",
+            vs_time: &s,
+            vs_budget: &s,
+        };
         let svg = convergence_svg(&p, false).unwrap();
         assert!(svg.contains("<svg") && svg.contains("polyline"));
         // A bitmap without a font must not panic either.
         let mut buf = vec![0u8; (PLOT_SIZE.0 * PLOT_SIZE.1 * 3) as usize];
-        draw(BitMapBackend::with_buffer(&mut buf, PLOT_SIZE).into_drawing_area(), &p, false).unwrap();
+        draw(
+            BitMapBackend::with_buffer(&mut buf, PLOT_SIZE).into_drawing_area(),
+            &p,
+            false,
+        )
+        .unwrap();
     }
 
     #[test]
@@ -249,11 +311,20 @@ mod tests {
             return;
         }
         let s = demo();
-        let p = ConvergencePlot { scene: "demo", vs_time: &s, vs_budget: &s };
+        let p = ConvergencePlot {
+            scene: "demo",
+            vs_time: &s,
+            vs_budget: &s,
+        };
         let svg = convergence_svg(&p, true).unwrap();
         assert!(svg.contains("relMSE") && svg.contains("mis"));
         let mut buf = vec![0u8; (PLOT_SIZE.0 * PLOT_SIZE.1 * 3) as usize];
-        draw(BitMapBackend::with_buffer(&mut buf, PLOT_SIZE).into_drawing_area(), &p, true).unwrap();
+        draw(
+            BitMapBackend::with_buffer(&mut buf, PLOT_SIZE).into_drawing_area(),
+            &p,
+            true,
+        )
+        .unwrap();
         assert!(buf.iter().any(|&b| b < 128), "nothing drawn");
     }
 

@@ -59,7 +59,8 @@ impl Reference {
             return Ok(None);
         }
         let meta: RefMeta = serde_json::from_str(
-            &std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?,
+            &std::fs::read_to_string(&json)
+                .with_context(|| format!("reading {}", json.display()))?,
         )
         .with_context(|| format!("parsing {}", json.display()))?;
         let mean = imageio::read_exr(&dir.join(format!("{scene}.exr")))?;
@@ -70,7 +71,11 @@ impl Reference {
             "reference {scene}: image sizes disagree with {}",
             json.display()
         );
-        Ok(Some(Reference { meta, mean, batch_var }))
+        Ok(Some(Reference {
+            meta,
+            mean,
+            batch_var,
+        }))
     }
 
     /// Mean and variance of the mean at `width × height` (box-downsampled).
@@ -97,7 +102,8 @@ pub fn git_commit(root: &Path) -> (String, bool) {
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
     let commit = run(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into());
-    let dirty = run(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    let dirty =
+        run(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
     (commit, dirty)
 }
 
@@ -113,7 +119,8 @@ pub struct RefArgs {
 pub fn run(args: &RefArgs) -> Result<()> {
     let root = crate::workspace_root();
     let (commit, dirty) = git_commit(&root);
-    std::fs::create_dir_all(&args.out_dir).with_context(|| format!("creating {}", args.out_dir.display()))?;
+    std::fs::create_dir_all(&args.out_dir)
+        .with_context(|| format!("creating {}", args.out_dir.display()))?;
     let batches = args.batches.max(2);
     let per_batch = args.spp.div_ceil(batches as u32).max(1);
     for (name, path) in engine::select_scenes(&args.scenes_dir, &args.scenes)? {
@@ -132,7 +139,10 @@ pub fn run(args: &RefArgs) -> Result<()> {
         let t0 = Instant::now();
         let b = engine::render_batches(&scene, job, Budget::Spp(per_batch), batches, |k| {
             let el = t0.elapsed().as_secs_f64();
-            eprintln!("  batch {k}/{batches}  {el:.0} s, ~{:.0} s left", el / k as f64 * (batches - k) as f64);
+            eprintln!(
+                "  batch {k}/{batches}  {el:.0} s, ~{:.0} s left",
+                el / k as f64 * (batches - k) as f64
+            );
         })?;
         let seconds = t0.elapsed().as_secs_f64();
         let var_file = format!("{name}.var.exr");
@@ -162,7 +172,12 @@ pub fn run(args: &RefArgs) -> Result<()> {
         let json = args.out_dir.join(format!("{name}.json"));
         std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n")
             .with_context(|| format!("writing {}", json.display()))?;
-        eprintln!("  wrote {} ({seconds:.0} s, {} spp, {:.1} Mrays/s)", json.display(), b.spp, meta.mrays_per_second);
+        eprintln!(
+            "  wrote {} ({seconds:.0} s, {} spp, {:.1} Mrays/s)",
+            json.display(),
+            b.spp,
+            meta.mrays_per_second
+        );
     }
     Ok(())
 }

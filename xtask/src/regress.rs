@@ -40,9 +40,9 @@ impl Mode {
             budgets: vec![16.0, 64.0, 256.0],
             strip_budget: 64.0,
             bias_width: 64,
-            bias_batches: batches_env(),
-            bias_budget: 256.0,
-            bias_block: block_env(),
+            bias_batches: 16,
+            bias_budget: 128.0,
+            bias_block: 4,
         }
     }
     pub fn quick() -> Mode {
@@ -52,19 +52,11 @@ impl Mode {
             budgets: vec![16.0, 64.0],
             strip_budget: 64.0,
             bias_width: 64,
-            bias_batches: batches_env(),
+            bias_batches: 8,
             bias_budget: 64.0,
-            bias_block: block_env(),
+            bias_block: 8,
         }
     }
-}
-
-fn batches_env() -> usize {
-    std::env::var("XTASK_BIAS_BATCHES").ok().and_then(|v| v.parse().ok()).unwrap_or(8)
-}
-
-fn block_env() -> usize {
-    std::env::var("XTASK_BIAS_BLOCK").ok().and_then(|v| v.parse().ok()).unwrap_or(4)
 }
 
 /// Per-pixel level of the bias test.
@@ -89,7 +81,10 @@ pub struct RenderArgs {
 
 fn scale_to(width: u32, reference: &Reference) -> Result<(u32, u32)> {
     let (rw, rh) = (reference.meta.width, reference.meta.height);
-    anyhow::ensure!(width > 0 && rw % width == 0, "reference width {rw} is not a multiple of {width}");
+    anyhow::ensure!(
+        width > 0 && rw % width == 0,
+        "reference width {rw} is not a multiple of {width}"
+    );
     Ok((width, rh * width / rw))
 }
 
@@ -101,11 +96,18 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
     let baseline_path = scenes_dir.join("baseline.json");
     let out = root.join("target").join("xtask").join("report");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mode = if args.quick { Mode::quick() } else { Mode::full() };
+    let mode = if args.quick {
+        Mode::quick()
+    } else {
+        Mode::full()
+    };
     let kinds: Vec<IntegratorKind> = if args.integrators.is_empty() {
         engine::INTEGRATORS.to_vec()
     } else {
-        args.integrators.iter().map(|n| engine::parse_integrator(n)).collect::<Result<_>>()?
+        args.integrators
+            .iter()
+            .map(|n| engine::parse_integrator(n))
+            .collect::<Result<_>>()?
     };
     let (commit, dirty) = reference::git_commit(&root);
     let mut notes = Vec::new();
@@ -115,12 +117,22 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
     for (name, path) in engine::select_scenes(&scenes_dir, &args.scenes)? {
         match Reference::load(&refs_dir, &name)? {
             Some(r) => work.push((name, path, r)),
-            None => notes.push(format!("{name}: no reference in {} (run `cargo xtask reference {name}`)", refs_dir.display())),
+            None => notes.push(format!(
+                "{name}: no reference in {} (run `cargo xtask reference {name}`)",
+                refs_dir.display()
+            )),
         }
     }
-    anyhow::ensure!(!work.is_empty(), "no scene has a reference in {}", refs_dir.display());
+    anyhow::ensure!(
+        !work.is_empty(),
+        "no scene has a reference in {}",
+        refs_dir.display()
+    );
     let tests = work.len() * kinds.len();
-    let cfg = BiasTest { alpha_pixel: ALPHA_PIXEL, alpha_render: stats::sidak_alpha(ALPHA_RUN, tests) };
+    let cfg = BiasTest {
+        alpha_pixel: ALPHA_PIXEL,
+        alpha_render: stats::sidak_alpha(ALPHA_RUN, tests),
+    };
 
     let mut failures: Vec<Failure> = Vec::new();
     let mut scene_runs = Vec::new();
@@ -139,7 +151,13 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
             let mut entries = Vec::new();
             let mut spread = Vec::new();
             for (i, &budget) in mode.budgets.iter().enumerate() {
-                let job = Job { kind, width: w, height: h, max_depth, seed: LADDER_SEED + i as u64 };
+                let job = Job {
+                    kind,
+                    width: w,
+                    height: h,
+                    max_depth,
+                    seed: LADDER_SEED + i as u64,
+                };
                 let r = engine::render_one(&scene, job, Budget::RayBudget(budget))?;
                 if r.image.has_non_finite() {
                     failures.push(Failure {
@@ -165,6 +183,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                     height: h,
                     seed: job.seed,
                     rel_mse: err.rel_mse,
+                    rel_mse_trimmed: err.rel_mse_trimmed,
                     mse: err.mse,
                     mae: err.mae,
                     spp: r.spp,
@@ -172,20 +191,26 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                     seconds: r.elapsed.as_secs_f64(),
                 };
                 eprintln!(
-                    "{name:>20} {iname:>4} {budget:>6} rpp: relMSE {:.4e}  {:>4} spp  {:.3} s  {:.2} Mrays/s",
+                    "{name:>20} {iname:>4} {budget:>6} rpp: relMSE {:.4e} (trimmed {:.4e})  {:>4} spp  {:.3} s  {:.2} Mrays/s",
                     e.rel_mse,
+                    e.rel_mse_trimmed,
                     e.spp,
                     e.seconds,
                     report::mrays_per_s(&e)
                 );
                 if args.seed_spread > 0 {
-                    let mut vals = vec![e.rel_mse];
+                    let mut vals = vec![e.rel_mse_trimmed];
                     for s in 0..args.seed_spread {
-                        let j = Job { seed: SPREAD_SEED + (i * 1000 + s) as u64, ..job };
+                        let j = Job {
+                            seed: SPREAD_SEED + (i * 1000 + s) as u64,
+                            ..job
+                        };
                         let rr = engine::render_one(&scene, j, Budget::RayBudget(budget))?;
-                        vals.push(stats::errors(&rr.image, &ref_mean).rel_mse);
+                        vals.push(stats::errors(&rr.image, &ref_mean).rel_mse_trimmed);
                     }
-                    let (lo, hi) = vals.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+                    let (lo, hi) = vals
+                        .iter()
+                        .fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
                     spread.push(hi / lo.max(1e-300));
                 }
                 entries.push(e);
@@ -194,14 +219,40 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                 failures.push(f);
             }
             // The bias test: independent batches give the test's variance.
-            let bjob = Job { kind, width: bw, height: bh, max_depth, seed: BIAS_SEED };
-            let b = engine::render_batches(&scene, bjob, Budget::RayBudget(mode.bias_budget), mode.bias_batches, |_| {})?;
+            let bjob = Job {
+                kind,
+                width: bw,
+                height: bh,
+                max_depth,
+                seed: BIAS_SEED,
+            };
+            let b = engine::render_batches(
+                &scene,
+                bjob,
+                Budget::RayBudget(mode.bias_budget),
+                mode.bias_batches,
+                |_| {},
+            )?;
             let bb = mode.bias_block;
-            let (tm, tv) = (b.stats.mean().downsample(bb)?, b.stats.variance_of_mean().downsample_variance(bb)?);
-            let (rm, rv) = (bias_ref_mean.downsample(bb)?, bias_ref_var.downsample_variance(bb)?);
+            let (tm, tv) = (
+                b.stats.mean().downsample(bb)?,
+                b.stats.variance_of_mean().downsample_variance(bb)?,
+            );
+            let (rm, rv) = (
+                bias_ref_mean.downsample(bb)?,
+                bias_ref_var.downsample_variance(bb)?,
+            );
             let outcome = stats::bias_test(
-                &Estimate { mean: &rm, var_mean: &rv, dof: (reference.meta.batches - 1) as f64 },
-                &Estimate { mean: &tm, var_mean: &tv, dof: (mode.bias_batches - 1) as f64 },
+                &Estimate {
+                    mean: &rm,
+                    var_mean: &rv,
+                    dof: (reference.meta.batches - 1) as f64,
+                },
+                &Estimate {
+                    mean: &tm,
+                    var_mean: &tv,
+                    dof: (mode.bias_batches - 1) as f64,
+                },
                 cfg,
             );
             eprintln!(
@@ -239,7 +290,12 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         let strip = if strip_imgs.len() > 1 {
             let file = format!("strip-{name}.png");
             let scale = (256 / w.max(1)).max(1) as usize;
-            imageio::write_png(&out.join(&file), &imageio::hstack(&strip_imgs, 2), 0.0, scale)?;
+            imageio::write_png(
+                &out.join(&file),
+                &imageio::hstack(&strip_imgs, 2),
+                0.0,
+                scale,
+            )?;
             Some((file, mode.strip_budget))
         } else {
             None
@@ -270,22 +326,40 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
             if !args.bless {
                 failures.extend(f);
             } else if !f.is_empty() {
-                notes.push(format!("--bless: {} baseline regression(s) accepted", f.len()));
+                notes.push(format!(
+                    "--bless: {} baseline regression(s) accepted",
+                    f.len()
+                ));
             }
             notes.extend(n);
         }
-        None => notes.push(format!("no baseline at {} (run with --bless)", baseline_path.display())),
+        None => notes.push(format!(
+            "no baseline at {} (run with --bless)",
+            baseline_path.display()
+        )),
     }
     if args.bless {
         let old = Baseline::load(&baseline_path)?.unwrap_or_default();
-        let c = if dirty { format!("{commit}+dirty") } else { commit.clone() };
+        let c = if dirty {
+            format!("{commit}+dirty")
+        } else {
+            commit.clone()
+        };
         old.merged(&fresh, &c).save(&baseline_path)?;
-        eprintln!("blessed {} entries into {}", fresh.len(), baseline_path.display());
+        eprintln!(
+            "blessed {} entries into {}",
+            fresh.len(),
+            baseline_path.display()
+        );
     }
 
     let mut summary = RunSummary {
         mode: mode.name.into(),
-        commit: if dirty { format!("{commit} (dirty)") } else { commit },
+        commit: if dirty {
+            format!("{commit} (dirty)")
+        } else {
+            commit
+        },
         scenes: scene_runs,
         failures,
         notes,
@@ -296,7 +370,9 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
     };
     summary.plots_have_text = report::write_plots(&out, &summary)?;
     if !summary.plots_have_text {
-        summary.notes.push("no TrueType font found (set LUMIS_FONT): plots are drawn without text".into());
+        summary
+            .notes
+            .push("no TrueType font found (set LUMIS_FONT): plots are drawn without text".into());
     }
     summary.seconds = t_start.elapsed().as_secs_f64();
     report::write_markdown(&out, &summary)?;
@@ -317,7 +393,11 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         println!("all checks passed");
         Ok(true)
     } else {
-        println!("\n{} check(s) FAILED:\n\n{}", summary.failures.len(), report::failures_md(&summary.failures));
+        println!(
+            "\n{} check(s) FAILED:\n\n{}",
+            summary.failures.len(),
+            report::failures_md(&summary.failures)
+        );
         Ok(false)
     }
 }
@@ -326,8 +406,10 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
 fn update_docs(report: &Path, docs: &Path, sum: &RunSummary) -> Result<()> {
     std::fs::create_dir_all(docs)?;
     for s in &sum.scenes {
-        let mut files: Vec<PathBuf> =
-            ["svg", "png"].iter().map(|e| PathBuf::from(format!("convergence-{}.{e}", s.scene))).collect();
+        let mut files: Vec<PathBuf> = ["svg", "png"]
+            .iter()
+            .map(|e| PathBuf::from(format!("convergence-{}.{e}", s.scene)))
+            .collect();
         if let Some((strip, _)) = &s.strip {
             files.push(PathBuf::from(strip));
         }

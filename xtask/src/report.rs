@@ -28,10 +28,22 @@ pub struct IntegratorRun {
 
 impl IntegratorRun {
     pub fn fit_budget(&self) -> Option<LogLogFit> {
-        fit_loglog(&self.entries.iter().map(|e| (e.budget, e.rel_mse)).collect::<Vec<_>>())
+        fit_loglog(
+            &self
+                .entries
+                .iter()
+                .map(|e| (e.budget, e.rel_mse_trimmed))
+                .collect::<Vec<_>>(),
+        )
     }
     pub fn fit_time(&self) -> Option<LogLogFit> {
-        fit_loglog(&self.entries.iter().map(|e| (e.seconds, e.rel_mse)).collect::<Vec<_>>())
+        fit_loglog(
+            &self
+                .entries
+                .iter()
+                .map(|e| (e.seconds, e.rel_mse_trimmed))
+                .collect::<Vec<_>>(),
+        )
     }
     /// Seconds to reach [`TARGET_REL_MSE`], extrapolated from the log–log fit
     /// of relMSE against time.
@@ -79,17 +91,18 @@ pub fn mrays_per_s(e: &Entry) -> f64 {
 /// Markdown table rows per scene (also printed on the console).
 pub fn scene_table_md(s: &SceneRun) -> String {
     let mut t = String::new();
-    t.push_str("| integrator | rays/px | spp | relMSE | MSE | MAE | time | rays | Mrays/s |\n");
-    t.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    t.push_str("| integrator | rays/px | spp | relMSE | relMSE trimmed | MSE | MAE | time | rays | Mrays/s |\n");
+    t.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for r in &s.runs {
         for e in &r.entries {
             let _ = writeln!(
                 t,
-                "| {} | {} | {} | {:.4e} | {:.3e} | {:.3e} | {:.3} s | {:.2e} | {:.2} |",
+                "| {} | {} | {} | {:.4e} | {:.4e} | {:.3e} | {:.3e} | {:.3} s | {:.2e} | {:.2} |",
                 r.integrator,
                 e.budget,
                 e.spp,
                 e.rel_mse,
+                e.rel_mse_trimmed,
                 e.mse,
                 e.mae,
                 e.seconds,
@@ -143,7 +156,9 @@ pub fn scene_table_md(s: &SceneRun) -> String {
 }
 
 pub fn failures_md(f: &[Failure]) -> String {
-    let mut t = String::from("| scene | integrator | budget | what failed | by how much |\n|---|---|---:|---|---|\n");
+    let mut t = String::from(
+        "| scene | integrator | budget | what failed | by how much |\n|---|---|---:|---|---|\n",
+    );
     for x in f {
         let _ = writeln!(
             t,
@@ -163,7 +178,11 @@ fn series(s: &SceneRun, time: bool) -> Vec<Series> {
         .iter()
         .map(|r| Series {
             label: r.integrator.clone(),
-            points: r.entries.iter().map(|e| (if time { e.seconds } else { e.budget }, e.rel_mse)).collect(),
+            points: r
+                .entries
+                .iter()
+                .map(|e| (if time { e.seconds } else { e.budget }, e.rel_mse_trimmed))
+                .collect(),
         })
         .collect()
 }
@@ -176,7 +195,11 @@ pub fn write_plots(dir: &Path, sum: &RunSummary) -> Result<bool> {
         text &= plot::write_convergence(
             dir,
             &format!("convergence-{}", s.scene),
-            &ConvergencePlot { scene: &s.scene, vs_time: &t, vs_budget: &b },
+            &ConvergencePlot {
+                scene: &s.scene,
+                vs_time: &t,
+                vs_budget: &b,
+            },
         )?;
     }
     Ok(text)
@@ -184,7 +207,10 @@ pub fn write_plots(dir: &Path, sum: &RunSummary) -> Result<bool> {
 
 fn method_md(sum: &RunSummary) -> String {
     format!(
-        "Every scene is rendered by each integrator at equal ray budgets (camera + extension + \
+        "relMSE = mean over pixels and channels of (x - r)^2 / (r^2 + 0.01); the plots, slopes, \
+         times to 0.01 and checks use the *trimmed* relMSE, which leaves out the 0.1 % worst pixels \
+         (fireflies: heavy-tailed, they make the untrimmed number a lottery).\n\n\
+         Every scene is rendered by each integrator at equal ray budgets (camera + extension + \
          shadow rays per pixel, `Budget::RayBudget`) with fixed seeds, and compared with a converged MIS \
          reference (`scenes/refs/`).\n\n\
          Checks:\n\
@@ -204,7 +230,11 @@ fn method_md(sum: &RunSummary) -> String {
 pub fn write_markdown(dir: &Path, sum: &RunSummary) -> Result<()> {
     let mut md = String::new();
     let _ = writeln!(md, "# lumis render regressions ({} mode)\n", sum.mode);
-    let _ = writeln!(md, "Commit `{}`, {:.0} s in all.\n", sum.commit, sum.seconds);
+    let _ = writeln!(
+        md,
+        "Commit `{}`, {:.0} s in all.\n",
+        sum.commit, sum.seconds
+    );
     if sum.failures.is_empty() {
         md.push_str("**All checks passed.**\n\n");
     } else {
@@ -224,7 +254,11 @@ pub fn write_markdown(dir: &Path, sum: &RunSummary) -> Result<()> {
         let _ = writeln!(md, "![convergence](convergence-{}.svg)\n", s.scene);
         if let Some((strip, b)) = &s.strip {
             let names: Vec<&str> = s.runs.iter().map(|r| r.integrator.as_str()).collect();
-            let _ = writeln!(md, "Reference, {} at {b} rays per pixel:\n\n![strip]({strip})\n", names.join(", "));
+            let _ = writeln!(
+                md,
+                "Reference, {} at {b} rays per pixel:\n\n![strip]({strip})\n",
+                names.join(", ")
+            );
         }
         md.push_str(&scene_table_md(s));
         md.push('\n');
@@ -234,7 +268,9 @@ pub fn write_markdown(dir: &Path, sum: &RunSummary) -> Result<()> {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// A minimal Markdown-table-to-HTML conversion for our own tables.
@@ -254,7 +290,11 @@ fn md_table_to_html(md: &str) -> String {
             }
             h.push_str("<tr>");
             for c in cells {
-                let cls = if c.contains("FAIL") { " class=\"fail\"" } else { "" };
+                let cls = if c.contains("FAIL") {
+                    " class=\"fail\""
+                } else {
+                    ""
+                };
                 let _ = write!(h, "<{tag}{cls}>{}</{tag}>", esc(c));
             }
             h.push_str("</tr>\n");
@@ -279,12 +319,25 @@ pub fn write_html(dir: &Path, sum: &RunSummary) -> Result<()> {
          th{background:#f0f0f0}\n.fail{color:#b00;font-weight:bold}\n\
          img{max-width:100%;image-rendering:pixelated}\n</style></head><body>\n",
     );
-    let _ = writeln!(h, "<h1>lumis render regressions ({} mode)</h1>", esc(&sum.mode));
-    let _ = writeln!(h, "<p>Commit <code>{}</code>, {:.0} s in all.</p>", esc(&sum.commit), sum.seconds);
+    let _ = writeln!(
+        h,
+        "<h1>lumis render regressions ({} mode)</h1>",
+        esc(&sum.mode)
+    );
+    let _ = writeln!(
+        h,
+        "<p>Commit <code>{}</code>, {:.0} s in all.</p>",
+        esc(&sum.commit),
+        sum.seconds
+    );
     if sum.failures.is_empty() {
         h.push_str("<p><b>All checks passed.</b></p>\n");
     } else {
-        let _ = writeln!(h, "<p class=\"fail\">{} check(s) failed:</p>", sum.failures.len());
+        let _ = writeln!(
+            h,
+            "<p class=\"fail\">{} check(s) failed:</p>",
+            sum.failures.len()
+        );
         h.push_str(&md_table_to_html(&failures_md(&sum.failures)));
     }
     if !sum.notes.is_empty() {
@@ -300,7 +353,12 @@ pub fn write_html(dir: &Path, sum: &RunSummary) -> Result<()> {
     for s in &sum.scenes {
         let _ = writeln!(h, "<h2>{} ({}x{})</h2>", esc(&s.scene), s.width, s.height);
         let _ = writeln!(h, "<p>Reference: {}</p>", esc(&s.reference));
-        let _ = writeln!(h, "<img src=\"convergence-{}.svg\" alt=\"convergence of {}\">", s.scene, esc(&s.scene));
+        let _ = writeln!(
+            h,
+            "<img src=\"convergence-{}.svg\" alt=\"convergence of {}\">",
+            s.scene,
+            esc(&s.scene)
+        );
         if let Some((strip, b)) = &s.strip {
             let names: Vec<&str> = s.runs.iter().map(|r| r.integrator.as_str()).collect();
             let _ = writeln!(
@@ -333,6 +391,7 @@ mod tests {
                     height: 64,
                     seed: 1,
                     rel_mse: k / b,
+                    rel_mse_trimmed: k / b,
                     mse: k / b,
                     mae: 0.1,
                     spp: (b / 4.0) as u32,
@@ -340,7 +399,13 @@ mod tests {
                     seconds: b / 100.0,
                 })
                 .collect(),
-            bias: Some(BiasOutcome { pixels: 4096, rejected: 40, allowed: 60, p_value: 0.5, passed: true }),
+            bias: Some(BiasOutcome {
+                pixels: 4096,
+                rejected: 40,
+                allowed: 60,
+                p_value: 0.5,
+                passed: true,
+            }),
             bias_desc: "64x64".into(),
             spread: vec![],
         }
@@ -390,7 +455,10 @@ mod tests {
         assert!(!html.contains("<script") && !html.contains("http"));
         assert!(dir.join("convergence-demo.png").exists());
         let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
-        assert!(md.contains("| nee | 16 |") && md.contains("relMSE worse"), "{md}");
+        assert!(
+            md.contains("| nee | 16 |") && md.contains("relMSE worse"),
+            "{md}"
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

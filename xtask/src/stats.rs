@@ -15,14 +15,26 @@ pub const REL_EPS: f64 = 1e-2;
 pub struct Errors {
     pub mse: f64,
     pub rel_mse: f64,
+    /// relMSE without the [`TRIM_FRACTION`] worst pixels: the checks' metric.
+    pub rel_mse_trimmed: f64,
     pub mae: f64,
 }
+
+/// Share of pixels (the largest relative squared errors) the trimmed relMSE
+/// leaves out, as is usual in rendering papers (e.g. Müller et al. 2017 drop
+/// 0.01–0.1 %). Fireflies of a path tracer have heavy tails (where the
+/// variance is infinite, relMSE need not fall like 1/budget at all); a few
+/// pixels then decide the untrimmed number, which makes a check on it a
+/// lottery. Trimming keeps the checks about the bulk of the image.
+pub const TRIM_FRACTION: f64 = 0.001;
 
 /// MSE, relMSE and mean absolute error of `img` against `reference`.
 pub fn errors(img: &Img, reference: &Img) -> Errors {
     assert_eq!((img.width, img.height), (reference.width, reference.height));
     let (mut se, mut rse, mut ae) = (0.0f64, 0.0f64, 0.0f64);
+    let mut per_pixel = Vec::with_capacity(img.pixels.len());
     for (a, r) in img.pixels.iter().zip(&reference.pixels) {
+        let before = rse;
         for c in 0..3 {
             let (x, r) = (a[c] as f64, r[c] as f64);
             // A NaN in a test render is an error of its own; count it as huge.
@@ -31,9 +43,18 @@ pub fn errors(img: &Img, reference: &Img) -> Errors {
             rse += d * d / (r * r + REL_EPS);
             ae += d.abs();
         }
+        per_pixel.push(rse - before);
     }
     let n = (img.pixels.len() * 3).max(1) as f64;
-    Errors { mse: se / n, rel_mse: rse / n, mae: ae / n }
+    per_pixel.sort_by(|a, b| a.total_cmp(b));
+    let keep = per_pixel.len() - (per_pixel.len() as f64 * TRIM_FRACTION).floor() as usize;
+    let trimmed = per_pixel[..keep].iter().sum::<f64>() / (keep * 3).max(1) as f64;
+    Errors {
+        mse: se / n,
+        rel_mse: rse / n,
+        rel_mse_trimmed: trimmed,
+        mae: ae / n,
+    }
 }
 
 /// The per-test level that keeps the family-wise error rate at `alpha` over
@@ -87,11 +108,20 @@ pub fn welch_p(a: Side, b: Side) -> f64 {
     }
     let scale = a.mean.abs().max(b.mean.abs());
     if v <= 1e-30 * scale * scale || v == 0.0 {
-        return if d.abs() <= 1e-5 * scale + 1e-9 { 1.0 } else { 0.0 };
+        return if d.abs() <= 1e-5 * scale + 1e-9 {
+            1.0
+        } else {
+            0.0
+        };
     }
     let t = d.abs() / v.sqrt();
-    let den = a.var_mean.max(0.0).powi(2) / a.dof.max(1.0) + b.var_mean.max(0.0).powi(2) / b.dof.max(1.0);
-    let nu = if den > 0.0 { (v * v / den).clamp(1.0, 1e6) } else { 1e6 };
+    let den =
+        a.var_mean.max(0.0).powi(2) / a.dof.max(1.0) + b.var_mean.max(0.0).powi(2) / b.dof.max(1.0);
+    let nu = if den > 0.0 {
+        (v * v / den).clamp(1.0, 1e6)
+    } else {
+        1e6
+    };
     let st = StudentsT::new(0.0, 1.0, nu).expect("valid t");
     (2.0 * st.sf(t)).clamp(0.0, 1.0)
 }
@@ -140,14 +170,25 @@ pub fn bias_test(reference: &Estimate, test: &Estimate, cfg: BiasTest) -> BiasOu
     for i in 0..n {
         let (rm, rv) = (reference.mean.pixels[i], reference.var_mean.pixels[i]);
         let (tm, tv) = (test.mean.pixels[i], test.var_mean.pixels[i]);
-        let side = |m: Vec3, v: Vec3, c: usize, dof: f64| Side { mean: m[c] as f64, var_mean: v[c] as f64, dof };
-        let rejects = (0..3).any(|c| welch_p(side(rm, rv, c, reference.dof), side(tm, tv, c, test.dof)) < alpha_c);
+        let side = |m: Vec3, v: Vec3, c: usize, dof: f64| Side {
+            mean: m[c] as f64,
+            var_mean: v[c] as f64,
+            dof,
+        };
+        let rejects = (0..3)
+            .any(|c| welch_p(side(rm, rv, c, reference.dof), side(tm, tv, c, test.dof)) < alpha_c);
         rejected += rejects as u64;
     }
     let pixels = n as u64;
     let allowed = binomial_bound(pixels, cfg.alpha_pixel, cfg.alpha_render);
     let p_value = binomial_at_least(rejected, pixels, cfg.alpha_pixel);
-    BiasOutcome { pixels, rejected, allowed, p_value, passed: rejected <= allowed }
+    BiasOutcome {
+        pixels,
+        rejected,
+        allowed,
+        p_value,
+        passed: rejected <= allowed,
+    }
 }
 
 /// Running per-pixel mean and variance over independent batches (Welford).
@@ -161,7 +202,13 @@ pub struct BatchStats {
 
 impl BatchStats {
     pub fn new(width: usize, height: usize) -> BatchStats {
-        BatchStats { count: 0, mean: vec![[0.0; 3]; width * height], m2: vec![[0.0; 3]; width * height], width, height }
+        BatchStats {
+            count: 0,
+            mean: vec![[0.0; 3]; width * height],
+            m2: vec![[0.0; 3]; width * height],
+            width,
+            height,
+        }
     }
 
     pub fn add(&mut self, img: &Img) {
@@ -245,7 +292,10 @@ pub fn fit_loglog(points: &[(f64, f64)]) -> Option<LogLogFit> {
         return None;
     }
     let slope = sxy / sxx;
-    Some(LogLogFit { slope, intercept: my - slope * mx })
+    Some(LogLogFit {
+        slope,
+        intercept: my - slope * mx,
+    })
 }
 
 #[cfg(test)]
@@ -294,12 +344,27 @@ mod tests {
 
     #[test]
     fn welch_edge_cases() {
-        let s = |mean, var_mean| Side { mean, var_mean, dof: 7.0 };
+        let s = |mean, var_mean| Side {
+            mean,
+            var_mean,
+            dof: 7.0,
+        };
         assert_eq!(welch_p(s(1.0, 0.0), s(1.0, 0.0)), 1.0);
         assert_eq!(welch_p(s(1.0, 0.0), s(1.1, 0.0)), 0.0);
         assert_eq!(welch_p(s(f64::NAN, 0.0), s(1.0, 0.1)), 0.0);
         assert!((welch_p(s(0.0, 1.0), s(0.0, 1.0)) - 1.0).abs() < 1e-12);
-        let p = welch_p(Side { mean: 1.96, var_mean: 1.0, dof: 1e9 }, Side { mean: 0.0, var_mean: 0.0, dof: 1e9 });
+        let p = welch_p(
+            Side {
+                mean: 1.96,
+                var_mean: 1.0,
+                dof: 1e9,
+            },
+            Side {
+                mean: 0.0,
+                var_mean: 0.0,
+                dof: 1e9,
+            },
+        );
         assert!((p - 0.05).abs() < 1e-3, "{p}");
     }
 
@@ -311,7 +376,12 @@ mod tests {
         for _ in 0..k {
             let img = Img::from_fn(w, w, |x, y| {
                 let t = truth(y * w + x);
-                Vec3::new(gauss(&mut rng) as f32, gauss(&mut rng) as f32, gauss(&mut rng) as f32) * 0.3 * t
+                Vec3::new(
+                    gauss(&mut rng) as f32,
+                    gauss(&mut rng) as f32,
+                    gauss(&mut rng) as f32,
+                ) * 0.3
+                    * t
                     + t * (1.0 + bias)
             });
             st.add(&img);
@@ -322,25 +392,50 @@ mod tests {
     #[test]
     fn bias_test_accepts_unbiased_and_rejects_biased() {
         let w = 64;
-        let cfg = BiasTest { alpha_pixel: 0.01, alpha_render: sidak_alpha(0.01, 4) };
+        let cfg = BiasTest {
+            alpha_pixel: 0.01,
+            alpha_render: sidak_alpha(0.01, 4),
+        };
         let (rm, rv) = simulate(0.0, 1, 16, w);
-        let reference = Estimate { mean: &rm, var_mean: &rv, dof: 15.0 };
+        let reference = Estimate {
+            mean: &rm,
+            var_mean: &rv,
+            dof: 15.0,
+        };
         for seed in [2, 3] {
             let (tm, tv) = simulate(0.0, seed, 8, w);
-            let out = bias_test(&reference, &Estimate { mean: &tm, var_mean: &tv, dof: 7.0 }, cfg);
+            let out = bias_test(
+                &reference,
+                &Estimate {
+                    mean: &tm,
+                    var_mean: &tv,
+                    dof: 7.0,
+                },
+                cfg,
+            );
             assert!(out.passed, "unbiased rejected: {out:?}");
         }
         // The deliberately wrong variant: 10 % too bright everywhere, about
         // one standard deviation of a pixel's mean (0.3/√8 ≈ 11 %): few single
         // pixels are significant, but their count is.
         let (tm, tv) = simulate(0.10, 4, 8, w);
-        let out = bias_test(&reference, &Estimate { mean: &tm, var_mean: &tv, dof: 7.0 }, cfg);
+        let out = bias_test(
+            &reference,
+            &Estimate {
+                mean: &tm,
+                var_mean: &tv,
+                dof: 7.0,
+            },
+            cfg,
+        );
         assert!(!out.passed, "bias not caught: {out:?}");
     }
 
     #[test]
     fn batch_stats_match_two_pass() {
-        let imgs: Vec<Img> = (0..5).map(|k| Img::from_fn(2, 1, |x, _| Vec3::splat((k * k + x) as f32))).collect();
+        let imgs: Vec<Img> = (0..5)
+            .map(|k| Img::from_fn(2, 1, |x, _| Vec3::splat((k * k + x) as f32)))
+            .collect();
         let mut st = BatchStats::new(2, 1);
         imgs.iter().for_each(|i| st.add(i));
         let xs: Vec<f64> = (0..5).map(|k| (k * k) as f64).collect();
@@ -353,12 +448,22 @@ mod tests {
 
     #[test]
     fn loglog_fit_recovers_power_law() {
-        let pts: Vec<(f64, f64)> = [16.0, 64.0, 256.0].iter().map(|&b: &f64| (b, 3.0 / b)).collect();
+        let pts: Vec<(f64, f64)> = [16.0, 64.0, 256.0]
+            .iter()
+            .map(|&b: &f64| (b, 3.0 / b))
+            .collect();
         let f = fit_loglog(&pts).unwrap();
         assert!((f.slope + 1.0).abs() < 1e-12);
         assert!((f.x_at(0.01).unwrap() - 300.0).abs() < 1e-9);
         assert!(fit_loglog(&pts[..1]).is_none());
-        assert!(LogLogFit { slope: 0.1, intercept: 0.0 }.x_at(0.01).is_none());
+        assert!(
+            LogLogFit {
+                slope: 0.1,
+                intercept: 0.0
+            }
+            .x_at(0.01)
+            .is_none()
+        );
     }
 
     #[test]
@@ -371,5 +476,11 @@ mod tests {
         assert!((e.rel_mse - 0.5 / 1.01).abs() < 1e-12);
         let nan = Img::from_fn(2, 1, |_, _| Vec3::NAN);
         assert!(errors(&nan, &r).mse > 1e19);
+        // Trimming drops the worst 0.1 %: one firefly in 2000 pixels.
+        let r = Img::from_fn(2000, 1, |_, _| Vec3::ONE);
+        let a = Img::from_fn(2000, 1, |x, _| Vec3::splat(if x == 7 { 1e3 } else { 1.1 }));
+        let e = errors(&a, &r);
+        assert!(e.rel_mse > 100.0);
+        assert!((e.rel_mse_trimmed - 0.01 / 1.01).abs() < 1e-6, "{e:?}");
     }
 }

@@ -102,6 +102,13 @@ fn paired(
 fn ratio(name: &str, mesh: &lumis_geometry::TriangleMesh, params: BvhBuildParams) {
     let accel = Accel::build_with_params(mesh, params);
     let raw = RawObvhs::build(mesh, params);
+    println!(
+        "\n{name}: Accel {:.1} MB ({} nodes x 80 B, {} leaf slots x 52 B), built in {:.3} s",
+        accel.memory_bytes() as f64 / 1e6,
+        accel.num_nodes(),
+        accel.num_slots(),
+        accel.build_time().as_secs_f64()
+    );
     let cam = camera_rays(mesh, 384);
     let inc = incoherent_rays(mesh, 150_000, 1);
     println!(

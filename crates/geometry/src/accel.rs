@@ -267,8 +267,15 @@ fn intersect_node(node: &CwBvhNode, r: &PreparedRay, t_max: f32, oct_inv4: u32) 
     hit_mask
 }
 
-/// Build settings of the final BVH (see the crate docs for the measurements
-/// behind the choice).
+/// Build settings of the final BVH: obvhs's `slow_build` (PLOC with a high
+/// search distance, pre-splitting of large triangles, 20% reinsertion).
+///
+/// Measured on this project's 2-core machine (`benches/study.rs`, thread CPU
+/// time): `very_slow_build` gave at most ~5% faster incoherent traversal on the
+/// bunny and none on a 1.3M-triangle mesh, for 2.5–4× the build time
+/// (1M triangles: ~2.5 s `slow` vs ~7–17 s `very_slow`); `medium_build` is ~2×
+/// faster to build and within a few percent in traversal. `slow` is the
+/// compromise for a build done once per render.
 pub fn default_build_params() -> BvhBuildParams {
     BvhBuildParams::slow_build()
 }

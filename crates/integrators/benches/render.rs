@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use common::{Cornell, cornell};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use lumis_integrators::{Budget, IntegratorKind, RenderSettings, render};
+use lumis_integrators::{Budget, IntegratorKind, RenderSettings, Renderer, render};
 
 const SIZE: u32 = 256;
 
@@ -44,6 +44,25 @@ fn bench(c: &mut Criterion) {
             r.counts.extension,
             r.counts.shadow,
             secs * 4.0
+        );
+    }
+    // Timing split: the same render with every ray traced twice; the extra
+    // time is the BVH traversal (intersect + occluded) share.
+    for kind in IntegratorKind::ALL {
+        let time = |twice: bool| {
+            let mut r = Renderer::new(&scene, settings(kind)).unwrap();
+            r.set_trace_twice(twice);
+            r.render_pass();
+            let t = Instant::now();
+            for _ in 0..8 {
+                r.render_pass();
+            }
+            t.elapsed().as_secs_f64()
+        };
+        let (once, twice) = (time(false), time(true));
+        println!(
+            "{kind}: BVH traversal share ≈ {:.0}% ({once:.3} s, traced twice {twice:.3} s)",
+            100.0 * (twice - once) / once
         );
     }
     let mut group = c.benchmark_group("render_cornell_256_d8_2spp");

@@ -48,6 +48,28 @@ pub(crate) struct PathParams {
     pub max_depth: u32,
     #[cfg(feature = "bias-injection")]
     pub bias: Bias,
+    /// Profiling only: trace every ray twice, so that the time difference is
+    /// the BVH's share.
+    #[cfg(feature = "bias-injection")]
+    pub trace_twice: bool,
+}
+
+#[inline(always)]
+fn intersect(scene: &Scene, _params: &PathParams, ray: &Ray) -> Option<lumis_geometry::Hit> {
+    #[cfg(feature = "bias-injection")]
+    if _params.trace_twice {
+        std::hint::black_box(scene.accel.intersect(std::hint::black_box(ray)));
+    }
+    scene.accel.intersect(ray)
+}
+
+#[inline(always)]
+fn occluded(scene: &Scene, _params: &PathParams, ray: &Ray) -> bool {
+    #[cfg(feature = "bias-injection")]
+    if _params.trace_twice {
+        std::hint::black_box(scene.accel.occluded(std::hint::black_box(ray)));
+    }
+    scene.accel.occluded(ray)
 }
 
 impl PathParams {
@@ -110,7 +132,7 @@ pub(crate) fn radiance(
     }
 
     // A ray that escapes ends the path: there is no environment light.
-    while let Some(hit) = scene.accel.intersect(&ray) {
+    while let Some(hit) = intersect(scene, params, &ray) {
         let si = scene.mesh.interaction(&ray, &hit);
         // Rays are spawned with unit directions, so t is the distance.
         let wo = -ray.dir.normalize_or_zero();
@@ -319,7 +341,7 @@ fn sample_light(
     }
     let shadow = spawn_ray_to(si.p, si.p_error, si.ng, ls.p, ls.p_error, ls.n);
     counts.shadow += 1;
-    if scene.accel.occluded(&shadow) {
+    if occluded(scene, params, &shadow) {
         return Vec3::ZERO;
     }
     le * f * (g_over_pdf * weight)

@@ -221,6 +221,8 @@ impl<'s> Renderer<'s> {
                 max_depth: settings.max_depth.min(SAFETY_DEPTH_CAP),
                 #[cfg(feature = "bias-injection")]
                 bias: Bias::None,
+                #[cfg(feature = "bias-injection")]
+                trace_twice: false,
             },
             pool,
             tiles,
@@ -235,6 +237,13 @@ impl<'s> Renderer<'s> {
     #[cfg(feature = "bias-injection")]
     pub fn set_bias(&mut self, bias: Bias) {
         self.params.bias = bias;
+    }
+
+    /// Profiling only: trace every ray twice (same image, doubled BVH time).
+    #[doc(hidden)]
+    #[cfg(feature = "bias-injection")]
+    pub fn set_trace_twice(&mut self, on: bool) {
+        self.params.trace_twice = on;
     }
 
     /// Renders one sample per pixel over all tiles.

@@ -155,7 +155,18 @@ impl AliasTable {
         // so it cannot overflow even when the raw sum would.
         let scaled_sum: f64 = weights.iter().map(|&w| w / max_w).sum();
         let total = scaled_sum * max_w; // may be +inf for weights near f64::MAX
-        let prob: Vec<f64> = weights.iter().map(|&w| (w / max_w) / scaled_sum).collect();
+        // `w > 0` test maps −0.0 to +0.0: its sign bit would sort it as the
+        // largest key below.
+        let prob: Vec<f64> = weights
+            .iter()
+            .map(|&w| {
+                if w > 0.0 {
+                    (w / max_w) / scaled_sum
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let nf = n as f64;
         // Sort by q (non-negative, so the IEEE bit pattern orders like the
         // value), ties by index. The key carries q itself, so the pairing

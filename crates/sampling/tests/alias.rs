@@ -257,6 +257,9 @@ fn assert_never_zero(w: &[f64]) {
 fn zero_weights_are_never_returned() {
     assert_never_zero(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1e-30, 0.0]);
     assert_never_zero(&[0.0, 1.0]);
+    // Negative zero is a zero weight (and must not sort as a huge key).
+    assert_never_zero(&[1.0, -0.0, 2.0, -0.0, 0.5]);
+    assert_eq!(AliasTable::new(&[1.0, -0.0]).unwrap().pdf(1), 0.0);
     assert_never_zero(&[1.0, 0.0]);
     assert_never_zero(&[0.0, 1e30, 0.0, 1e-30, 0.0, 1.0, 0.0]);
     // Many zeros around a few positive entries of very different sizes.

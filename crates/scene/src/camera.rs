@@ -78,7 +78,8 @@ impl Camera {
     /// A camera at `from` looking at `at`, with `up` projected orthogonal to the
     /// view direction, and a vertical field of view of `yfov_degrees`.
     ///
-    /// Degenerate input never gives NaN: `from == at` looks down −Z, an `up`
+    /// Degenerate input never gives NaN: a non-finite `from` is the origin,
+    /// `from == at` looks down −Z, an `up`
     /// parallel to the view direction is replaced by a perpendicular axis, and a
     /// field of view outside (0°, 180°) is clamped.
     ///
@@ -93,7 +94,7 @@ impl Camera {
         let (forward, up) = orthonormal(at - from, up);
         Camera {
             name: None,
-            position: from,
+            position: if from.is_finite() { from } else { Vec3::ZERO },
             forward,
             up,
             yfov: sane_yfov(yfov_degrees.to_radians()),

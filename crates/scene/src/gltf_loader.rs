@@ -35,7 +35,9 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 use lumis_materials::{Bsdf, Material};
 
-use crate::parts::{MAX_TRIANGLES, Parts};
+use crate::parts::{
+    ColourKind, MAX_RADIANCE, MAX_TRIANGLES, MAX_VERTICES, Parts, sanitize_colour, sanitize_scalar,
+};
 use crate::texture::Wrap;
 use crate::{Camera, LoadOptions, SceneError, Texture};
 
@@ -51,13 +53,15 @@ const SUPPORTED_REQUIRED: &[&str] = &[
 
 /// An accessor without a buffer view is all zeros; cap what we allocate for it.
 const MAX_ZERO_ACCESSOR: usize = 1 << 24;
+/// Largest accepted index of refraction.
+pub(crate) const MAX_IOR: f32 = 100.0;
 /// Node hierarchies deeper than this are taken to be cyclic.
 const MAX_DEPTH: usize = 1024;
 /// Total node visits (a DAG of shared children can explode).
 const MAX_VISITS: usize = 1 << 20;
 
 pub(crate) fn load(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
-    let bytes = std::fs::read(path).map_err(|e| SceneError::io(path, e))?;
+    let bytes = crate::parts::read_file(path).map_err(|e| SceneError::io(path, e))?;
     // The gltf crate is well behaved, but a panic deep inside a dependency on a
     // malformed file must still surface as an error, not abort a render farm.
     match std::panic::catch_unwind(|| load_bytes(path, &bytes, opts)) {
@@ -226,7 +230,7 @@ impl<'a> Loader<'a> {
             )))
         } else {
             let file = self.base.join(percent_decode(uri));
-            std::fs::read(&file).map_err(|e| SceneError::io(&file, e))
+            crate::parts::read_file(&file).map_err(|e| SceneError::io(&file, e))
         }
     }
 
@@ -497,14 +501,32 @@ impl<'a> Loader<'a> {
             .map(str::to_string)
             .unwrap_or_else(|| format!("material {index}"));
         let pbr = m.pbr_metallic_roughness();
+        let file = self.path;
+        let mut w = Vec::new();
         let bc = pbr.base_color_factor();
-        let clean = |x: f32| if x.is_finite() { x.max(0.0) } else { 0.0 };
-        let base = Vec3::new(clean(bc[0]), clean(bc[1]), clean(bc[2]));
-        let roughness = clean(pbr.roughness_factor()).min(1.0);
+        let base = sanitize_colour(
+            [bc[0], bc[1], bc[2]],
+            ColourKind::Reflectance,
+            file,
+            &name,
+            "baseColorFactor",
+            &mut w,
+        );
+        let roughness = sanitize_scalar(
+            pbr.roughness_factor(),
+            0.0,
+            1.0,
+            1.0,
+            file,
+            &name,
+            "roughnessFactor",
+            &mut w,
+        );
         let alpha = roughness * roughness;
         let ior = match m.ior() {
             None => 1.5,
-            Some(v) if v.is_finite() && v >= 1.0 => v,
+            // glTF allows any IOR ≥ 1; beyond 100 (diamond is 2.4) it is a broken file.
+            Some(v) if v.is_finite() && (1.0..=MAX_IOR).contains(&v) => v,
             Some(v) => {
                 self.warn(format!(
                     "material '{name}': unusable KHR_materials_ior {v}, using 1.5"
@@ -548,8 +570,26 @@ impl<'a> Loader<'a> {
             _ => None,
         };
         let ef = m.emissive_factor();
-        let strength = m.emissive_strength().unwrap_or(1.0);
-        let mut emission = Vec3::new(clean(ef[0]), clean(ef[1]), clean(ef[2])) * clean(strength);
+        let strength = sanitize_scalar(
+            m.emissive_strength().unwrap_or(1.0),
+            0.0,
+            MAX_RADIANCE,
+            0.0,
+            file,
+            &name,
+            "emissiveStrength",
+            &mut w,
+        );
+        // Product first, then one check: 1e30 × 1e30 overflows to infinity.
+        let mut emission = sanitize_colour(
+            (Vec3::from_array(ef) * strength).to_array(),
+            ColourKind::Radiance,
+            file,
+            &name,
+            "emissiveFactor × emissiveStrength",
+            &mut w,
+        );
+        self.parts.warnings.append(&mut w);
         if emission != Vec3::ZERO
             && let Some(info) = m.emissive_texture()
         {
@@ -560,12 +600,6 @@ impl<'a> Loader<'a> {
                     "material '{name}': emissive texture approximated by its mean colour {mean:?}"
                 ));
             }
-        }
-        if !emission.is_finite() {
-            self.warn(format!(
-                "material '{name}': non-finite emission set to zero"
-            ));
-            emission = Vec3::ZERO;
         }
         self.parts.materials.push(Material {
             name,
@@ -644,6 +678,10 @@ impl<'a> Loader<'a> {
             }
             if self.parts.mesh.triangles.len() + indices.len() / 3 > MAX_TRIANGLES {
                 return Err(self.err("more than 2^27 triangles in the scene"));
+            }
+            // Instancing can repeat a large vertex array many times: bound the total.
+            if self.parts.mesh.positions.len() + nv > MAX_VERTICES {
+                return Err(self.err("more than 2^27 vertices in the scene (after instancing)"));
             }
             let material = self.material(prim.material());
             let md = &mut self.parts.mesh;

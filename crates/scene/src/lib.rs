@@ -4,6 +4,28 @@
 //! materials (four models, mapped as `SCENES.md` prescribes), textures, the
 //! camera and a power-proportional [`LightSampler`].
 //!
+//! # Bad input
+//!
+//! Every loader returns a [`SceneError`] naming the file and the problem for
+//! malformed input (bad syntax, indices out of range, accessors past their
+//! buffers, wrong component types, missing files, non-finite or absurdly large
+//! coordinates — beyond ±[`MAX_COORDINATE`] —, more than 2²⁷ triangles or
+//! vertices after instancing), never a panic (parser panics are caught and
+//! reported as parse errors), and allocates only in proportion to data that
+//! exists. Textures that fail to decode are warnings (the material loses its
+//! texture).
+//!
+//! Colours are linear RGB (SCENES.md). A colour a file gives outside its
+//! range is **clamped with a warning** naming the file, the material and the
+//! field — never an error, so files from other tools load —: a non-finite
+//! channel becomes 0, a negative one 0; reflectances (`baseColorFactor`,
+//! `Kd`, `Ks`) are clamped to at most 1, emitted radiance
+//! (`emissiveFactor × emissiveStrength`, `Ke`) to at most [`MAX_RADIANCE`].
+//! Roughness is clamped to [0, 1], an IOR outside [1, 100] falls back to 1.5.
+//! Negative, NaN or infinite emission therefore never reaches the film.
+//! [`Scene::new`] (scenes built in code) is strict instead: such a material is
+//! an error.
+//!
 //! ```no_run
 //! use std::path::Path;
 //! use lumis_scene::{load, LoadOptions};
@@ -30,6 +52,7 @@ mod parts;
 pub mod texture;
 
 pub use camera::Camera;
+pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
 pub use lights::{LightSample, LightSampler};
 pub use texture::{Texture, Wrap};
 

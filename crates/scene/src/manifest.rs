@@ -189,7 +189,9 @@ pub(crate) fn load(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError>
 }
 
 fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+    let bytes = crate::parts::read_file(path).map_err(|e| SceneError::io(path, e))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| SceneError::parse(path, "the manifest is not valid UTF-8"))?;
     let manifest = parse(&text).map_err(|e| SceneError::parse(path, e))?;
     if manifest.include.is_empty() {
         return Err(SceneError::invalid(
@@ -210,6 +212,36 @@ fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
             return Err(SceneError::invalid(
                 path,
                 "[camera]: 'look_from' and 'look_at' go together",
+            ));
+        }
+    }
+    if let Some(c) = spec {
+        // Camera values feed the camera basis and the primary rays directly:
+        // a NaN here would reach every pixel.
+        for (key, v) in [("look_from", c.look_from), ("look_at", c.look_at), ("up", c.up)] {
+            if let Some(v) = v
+                && !v.iter().all(|x| x.is_finite() && x.abs() <= crate::parts::MAX_COORDINATE)
+            {
+                return Err(SceneError::invalid(
+                    path,
+                    format!("[camera]: '{key}' {v:?} is not a finite point"),
+                ));
+            }
+        }
+        if let Some(f) = c.fov
+            && !(f > 0.0 && f < 180.0)
+        {
+            return Err(SceneError::invalid(
+                path,
+                format!("[camera]: 'fov' {f} is not in (0, 180) degrees"),
+            ));
+        }
+        if let Some(a) = c.aspect
+            && !(a.is_finite() && a > 0.0)
+        {
+            return Err(SceneError::invalid(
+                path,
+                format!("[camera]: 'aspect' {a} is not a positive number"),
             ));
         }
     }

@@ -26,9 +26,10 @@ use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
-use lumis_materials::{Bsdf, Material, Rgb};
+use lumis_materials::{Bsdf, Material};
 
-use crate::parts::{MAX_TRIANGLES, Parts};
+use crate::gltf_loader::MAX_IOR;
+use crate::parts::{ColourKind, MAX_TRIANGLES, MAX_VERTICES, Parts, sanitize_colour};
 use crate::{LoadOptions, SceneError, Texture};
 
 /// OBJ statements `tobj` understands (or that we deliberately ignore silently).
@@ -41,31 +42,32 @@ fn parse_f32(s: Option<&String>) -> Option<f32> {
         .filter(|v| v.is_finite())
 }
 
-fn rgb(c: Option<[f32; 3]>) -> Option<Rgb> {
-    c.map(Vec3::from_array).map(|c| {
-        if c.is_finite() {
-            c.max(Vec3::ZERO)
-        } else {
-            Vec3::ZERO
-        }
-    })
-}
-
 /// The MTL → material model mapping of SCENES.md (see the module docs).
+///
+/// Colours follow the policy of [`sanitize_colour`]: `Kd`, `Ks` are
+/// reflectances clamped to [0, 1], `Ke` a radiance clamped to
+/// [0, `MAX_RADIANCE`], non-finite channels become 0 — each with a warning.
 pub(crate) fn map_material(
     m: &tobj::Material,
     warnings: &mut Vec<String>,
     file: &Path,
 ) -> Material {
     let illum = m.illumination_model;
-    let kd = rgb(m.diffuse).unwrap_or(Vec3::splat(0.8));
-    let ks = rgb(m.specular).unwrap_or(Vec3::ZERO);
-    let ke = rgb(m.emissive).unwrap_or(Vec3::ZERO);
+    let mut colour = |c: Option<[f32; 3]>, kind, field| {
+        c.map(|c| sanitize_colour(c, kind, file, &m.name, field, warnings))
+    };
+    let kd = colour(m.diffuse, ColourKind::Reflectance, "Kd").unwrap_or(Vec3::splat(0.8));
+    let ks = colour(m.specular, ColourKind::Reflectance, "Ks").unwrap_or(Vec3::ZERO);
+    let ke = colour(m.emissive, ColourKind::Radiance, "Ke").unwrap_or(Vec3::ZERO);
     let d = m.dissolve.filter(|v| v.is_finite());
     let tr = parse_f32(m.unknown_param.get("Tr"));
     let pm = parse_f32(m.unknown_param.get("Pm"));
-    let pr = parse_f32(m.unknown_param.get("Pr")).unwrap_or(0.0).max(0.0);
-    let ni = m.optical_density.filter(|v| v.is_finite() && *v > 0.0);
+    let pr = parse_f32(m.unknown_param.get("Pr"))
+        .unwrap_or(0.0)
+        .clamp(0.0, 1.0);
+    let ni = m
+        .optical_density
+        .filter(|v| v.is_finite() && *v > 0.0 && *v <= MAX_IOR);
     if m.optical_density.is_some() && ni.is_none() {
         warnings.push(format!(
             "{}: material '{}': invalid Ni {:?}, using 1.5",
@@ -94,6 +96,7 @@ pub(crate) fn map_material(
             .filter(|v| v.is_finite())
             .unwrap_or(0.0)
             .max(0.0);
+        // α = sqrt(2 / (Ns + 2)) ∈ (0, 1] for Ns ≥ 0.
         let eta = match ni {
             Some(n) if n != 1.0 => n,
             _ => 1.5,
@@ -130,7 +133,16 @@ fn texture_file(spec: &str) -> &str {
 }
 
 pub(crate) fn load(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
-    let bytes = std::fs::read(path).map_err(|e| SceneError::io(path, e))?;
+    // As for glTF: a panic inside the parser on a malformed file must surface
+    // as an error naming the file, never abort the caller.
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_inner(path, opts))) {
+        Ok(r) => r,
+        Err(_) => Err(SceneError::parse(path, "malformed OBJ/MTL (parser panicked)")),
+    }
+}
+
+fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
+    let bytes = crate::parts::read_file(path).map_err(|e| SceneError::io(path, e))?;
     if let Some(name) = &opts.camera {
         // OBJ has no cameras.
         return Err(SceneError::CameraNotFound {
@@ -164,6 +176,10 @@ pub(crate) fn load(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError>
     let mtl_files: RefCell<Vec<(PathBuf, Result<(), String>)>> = RefCell::new(Vec::new());
     let loader = |p: &Path| {
         let full = dir.join(p);
+        if let Err(e) = crate::parts::check_regular_file(&full) {
+            mtl_files.borrow_mut().push((full, Err(format!("cannot be opened ({e})"))));
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
         let r = tobj::load_mtl(&full);
         let status = match &r {
             Ok(_) => Ok(()),
@@ -239,7 +255,7 @@ pub(crate) fn load(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError>
         {
             let file = dir.join(texture_file(spec));
             let entry = texture_cache.entry(file.clone()).or_insert_with(|| {
-                let decoded = std::fs::read(&file)
+                let decoded = crate::parts::read_file(&file)
                     .map_err(|e| e.to_string())
                     .and_then(|b| Texture::decode_srgb(file.display().to_string(), &b));
                 match decoded {
@@ -272,6 +288,9 @@ pub(crate) fn load(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError>
         total += mesh.indices.len() / 3;
         if total > MAX_TRIANGLES {
             return Err(SceneError::invalid(path, "more than 2^27 triangles"));
+        }
+        if parts.mesh.positions.len() + nv > MAX_VERTICES {
+            return Err(SceneError::invalid(path, "more than 2^27 vertices"));
         }
         if mesh.positions.iter().any(|c| !c.is_finite()) {
             return Err(SceneError::invalid(

@@ -13,6 +13,116 @@ use crate::{Camera, LightSampler, LoadOptions, RenderDefaults, Scene, SceneError
 /// file is taken to be malformed rather than allocated.
 pub(crate) const MAX_TRIANGLES: usize = 1 << 27;
 
+/// Upper bound on the vertices of one scene (after instancing): a small file
+/// that instances a mesh with many vertices a million times is malformed, not
+/// a reason to allocate tens of gigabytes.
+pub(crate) const MAX_VERTICES: usize = 1 << 27;
+
+/// Largest accepted coordinate magnitude. Products of two coordinates (edge
+/// cross products, squared distances) must stay finite in `f32`
+/// (|x| ≤ 3.4·10³⁸), so every coordinate must be well below 10¹⁹.
+pub const MAX_COORDINATE: f32 = 1e18;
+
+/// Largest accepted emitted radiance per channel (W·sr⁻¹·m⁻²). The Sun's disc is
+/// about 2·10⁷; anything beyond 10²⁰ is a broken file, and keeping radiance this
+/// far below `f32::MAX` leaves room for the path throughput and geometry
+/// factors that multiply it on the way to the film.
+pub const MAX_RADIANCE: f32 = 1e20;
+
+/// What a colour read from a file means, which fixes its valid range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ColourKind {
+    /// Albedo, F0, `Ks`: a reflectance in [0, 1] (a reflectance above 1 would
+    /// create energy at every bounce and let path throughputs overflow).
+    Reflectance,
+    /// Emitted radiance in [0, [`MAX_RADIANCE`]].
+    Radiance,
+}
+
+/// The colour policy of every loader (documented in the crate docs):
+/// colours are linear RGB, so a non-finite channel becomes 0, a negative one
+/// 0, and a channel above the kind's maximum is clamped to it — each with one
+/// warning naming the file, the material and the field. Negative, NaN or
+/// infinite values therefore never reach a BSDF or the film, and scenes from
+/// other tools still load (SCENES.md asks that they load without editing).
+pub(crate) fn sanitize_colour(
+    c: [f32; 3],
+    kind: ColourKind,
+    file: &Path,
+    material: &str,
+    field: &str,
+    warnings: &mut Vec<String>,
+) -> Vec3 {
+    let max = match kind {
+        ColourKind::Reflectance => 1.0,
+        ColourKind::Radiance => MAX_RADIANCE,
+    };
+    let clean = |x: f32| {
+        if x.is_finite() {
+            x.clamp(0.0, max)
+        } else {
+            0.0
+        }
+    };
+    let out = Vec3::new(clean(c[0]), clean(c[1]), clean(c[2]));
+    // `!=` on the arrays is also true for NaN, which is what we want.
+    if out.to_array() != c {
+        warnings.push(format!(
+            "{}: material '{material}': {field} {c:?} is not a valid {} (each channel finite, in [0, {max:e}]); using {:?}",
+            file.display(),
+            match kind {
+                ColourKind::Reflectance => "reflectance",
+                ColourKind::Radiance => "radiance",
+            },
+            out.to_array()
+        ));
+    }
+    out
+}
+
+/// A scalar parameter (roughness, strength, …) that must be finite and within
+/// `[lo, hi]`: otherwise clamped (non-finite → `fallback`) with a warning.
+pub(crate) fn sanitize_scalar(
+    x: f32,
+    lo: f32,
+    hi: f32,
+    fallback: f32,
+    file: &Path,
+    material: &str,
+    field: &str,
+    warnings: &mut Vec<String>,
+) -> f32 {
+    let out = if x.is_finite() { x.clamp(lo, hi) } else { fallback };
+    if out != x {
+        warnings.push(format!(
+            "{}: material '{material}': {field} {x} is outside [{lo}, {hi:e}]; using {out}",
+            file.display()
+        ));
+    }
+    out
+}
+
+/// Read a whole file that a scene names (the scene itself, a buffer, an MTL
+/// library, a texture). Only regular files are read: a URI or `mtllib` naming
+/// `/dev/zero`, a FIFO or a directory would otherwise hang or fill memory.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, std::io::Error> {
+    check_regular_file(path)?;
+    std::fs::read(path)
+}
+
+/// `Ok` if `path` is a regular file (after following symlinks).
+pub(crate) fn check_regular_file(path: &Path) -> Result<(), std::io::Error> {
+    let meta = std::fs::metadata(path)?;
+    if meta.is_file() {
+        Ok(())
+    } else {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ))
+    }
+}
+
 /// The triangle soup, with the same layout as [`TriangleMesh`].
 #[derive(Clone, Debug, Default)]
 pub(crate) struct MeshData {
@@ -111,6 +221,12 @@ impl Parts {
             return Err(SceneError::invalid(
                 path,
                 "more than 2^27 triangles in the scene",
+            ));
+        }
+        if self.mesh.positions.len() + mesh.positions.len() > MAX_VERTICES {
+            return Err(SceneError::invalid(
+                path,
+                "more than 2^27 vertices in the scene",
             ));
         }
         let vbase = self.mesh.positions.len() as u32;
@@ -217,6 +333,26 @@ impl Parts {
                 format!("vertex {i} has a non-finite position"),
             ));
         }
+        if let Some(i) = self
+            .mesh
+            .positions
+            .iter()
+            .position(|p| p.abs().max_element() > MAX_COORDINATE)
+        {
+            return Err(SceneError::invalid(
+                path,
+                format!(
+                    "vertex {i} at {:?} is beyond ±{MAX_COORDINATE:e}, where f32 products of coordinates overflow",
+                    self.mesh.positions[i]
+                ),
+            ));
+        }
+        if n_v > MAX_VERTICES || n_t > MAX_TRIANGLES {
+            return Err(SceneError::invalid(
+                path,
+                format!("{n_v} vertices / {n_t} triangles: more than 2^27"),
+            ));
+        }
         for n in &mut self.mesh.normals {
             if !n.is_finite() {
                 *n = Vec3::ZERO;
@@ -253,11 +389,11 @@ impl Parts {
                     format!("material '{}': {e}", m.name),
                 ));
             }
-            if !(m.emission.is_finite() && m.emission.min_element() >= 0.0) {
+            if !(m.emission.min_element() >= 0.0 && m.emission.max_element() <= MAX_RADIANCE) {
                 return Err(SceneError::invalid(
                     path,
                     format!(
-                        "material '{}': emission {:?} must be finite and >= 0",
+                        "material '{}': emission {:?} must be finite, >= 0 and <= {MAX_RADIANCE:e}",
                         m.name, m.emission
                     ),
                 ));

@@ -135,37 +135,65 @@ impl Texture {
 
     /// Decode an encoded PNG or JPEG image (sRGB) to a linear texture.
     ///
-    /// Decoding is bounded (at most 16384 pixels a side, 1 GiB of decoder
-    /// memory) so a corrupt header claiming a huge image fails cleanly.
+    /// Decoding is bounded (at most 16384 pixels a side, 2^26 pixels in all,
+    /// 512 MiB of decoder memory) so a corrupt header claiming a huge image,
+    /// or a tiny compressed file that inflates to one (a "decompression bomb"),
+    /// fails cleanly instead of allocating gigabytes.
     pub fn decode_srgb(name: impl Into<String>, bytes: &[u8]) -> Result<Texture, String> {
         let name = name.into();
-        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
+        let reader = || {
+            let mut r = image::ImageReader::new(std::io::Cursor::new(bytes))
+                .with_guessed_format()
+                .map_err(|e| format!("image '{name}': {e}"))?;
+            let mut limits = image::Limits::default();
+            limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+            limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+            limits.max_alloc = Some(MAX_DECODE_BYTES);
+            r.limits(limits);
+            Ok::<_, String>(r)
+        };
+        // Check the claimed size before decoding anything: the linear texture
+        // costs 12 bytes a pixel on top of the decoder's own buffer.
+        let (w, h) = reader()?
+            .into_dimensions()
             .map_err(|e| format!("image '{name}': {e}"))?;
-        let mut limits = image::Limits::default();
-        limits.max_image_width = Some(16384);
-        limits.max_image_height = Some(16384);
-        limits.max_alloc = Some(1 << 30);
-        reader.limits(limits);
-        let img = reader
+        if w as u64 * h as u64 > MAX_TEXTURE_PIXELS {
+            return Err(format!(
+                "image '{name}': {w}×{h} is more than {MAX_TEXTURE_PIXELS} pixels"
+            ));
+        }
+        let img = reader()?
             .decode()
             .map_err(|e| format!("image '{name}': {e}"))?;
-        let rgb = img.to_rgb32f();
-        let (w, h) = (rgb.width(), rgb.height());
-        let pixels = rgb
-            .pixels()
-            .map(|p| {
-                Vec3::new(
-                    srgb_to_linear(p[0]),
-                    srgb_to_linear(p[1]),
-                    srgb_to_linear(p[2]),
-                )
-            })
-            .collect();
+        let (w, h) = (img.width(), img.height());
+        let pixels: Vec<Rgb> = if img.color().bytes_per_pixel() / img.color().channel_count() == 1 {
+            // 8-bit channels: convert through a 256-entry table, no f32 copy.
+            let lut: [f32; 256] = std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0));
+            img.to_rgb8()
+                .pixels()
+                .map(|p| Vec3::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]))
+                .collect()
+        } else {
+            img.to_rgb32f()
+                .pixels()
+                .map(|p| {
+                    // Float images may hold anything; keep texels finite and in [0, 1].
+                    let c = |x: f32| if x.is_finite() { srgb_to_linear(x.clamp(0.0, 1.0)) } else { 0.0 };
+                    Vec3::new(c(p[0]), c(p[1]), c(p[2]))
+                })
+                .collect()
+        };
         Texture::new(name.clone(), w, h, pixels)
             .ok_or_else(|| format!("image '{name}': empty image"))
     }
 }
+
+/// Largest accepted texture side, in pixels.
+const MAX_TEXTURE_SIDE: u32 = 16384;
+/// Largest accepted texture, in pixels (2^26: 8192 × 8192; 768 MiB as linear RGB).
+const MAX_TEXTURE_PIXELS: u64 = 1 << 26;
+/// Memory the image decoder may allocate.
+const MAX_DECODE_BYTES: u64 = 512 << 20;
 
 #[cfg(test)]
 mod tests {
