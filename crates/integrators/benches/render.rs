@@ -59,7 +59,12 @@ fn bench(c: &mut Criterion) {
             }
             t.elapsed().as_secs_f64()
         };
-        let (once, twice) = (time(false), time(true));
+        // Minimum of alternating runs: the machine is shared, the minimum is the least disturbed.
+        let (mut once, mut twice) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..3 {
+            once = once.min(time(false));
+            twice = twice.min(time(true));
+        }
         println!(
             "{kind}: BVH traversal share ≈ {:.0}% ({once:.3} s, traced twice {twice:.3} s)",
             100.0 * (twice - once) / once

@@ -385,7 +385,7 @@ pub fn render(
     let pixels = settings.width as f64 * settings.height as f64;
     let mut cancelled = false;
     loop {
-        let (done, fraction) = budget_status(budget, &renderer, pixels);
+        let (done, _) = budget_status(budget, &renderer, pixels);
         if done {
             break;
         }
@@ -394,14 +394,13 @@ pub fn render(
             break;
         }
         let complete = renderer.render_pass_cancellable(cancel);
-        let (_, fraction_after) = budget_status(budget, &renderer, pixels);
-        let _ = fraction;
+        let (_, fraction) = budget_status(budget, &renderer, pixels);
         progress(&Progress {
             passes: renderer.passes(),
             spp: renderer.spp(),
             counts: renderer.counts(),
             elapsed: renderer.elapsed(),
-            fraction: fraction_after,
+            fraction,
         });
         if !complete {
             cancelled = true;

@@ -26,9 +26,10 @@ const SPP: u32 = 16;
 const MAX_DEPTH: u32 = 6;
 /// Family-wise significance level of the whole file.
 const ALPHA: f64 = 1e-3;
-/// Comparisons in the family: 3 scenes × 3 pairs × 16 blocks × 3 channels,
-/// plus the bias-rejection comparisons (3 variants × 16 blocks × 3 channels).
-const FAMILY: usize = 3 * 3 * 16 * 3 + 3 * 16 * 3;
+/// Comparisons in the family: 6 scenes (3 built here, 3 generated glTF
+/// files) × 3 pairs × 16 blocks × 3 channels, plus the bias-rejection
+/// comparisons (3 variants × 16 blocks × 3 channels).
+const FAMILY: usize = 6 * 3 * 16 * 3 + 3 * 16 * 3;
 
 fn critical_t() -> f64 {
     let per_test = 1.0 - (1.0 - ALPHA).powf(1.0 / FAMILY as f64);
@@ -121,4 +122,21 @@ fn glass_bsdf_nee_mis_agree() {
 #[test]
 fn large_light_bsdf_nee_mis_agree() {
     check_scene("huge dim light", &huge_dim_light());
+}
+
+/// The generated glTF versions of the seed's scenes (`cargo xtask scenes`),
+/// when present.
+#[test]
+fn generated_gltf_scenes_agree() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    for name in ["cornell-small-light", "cornell-glass", "large-light"] {
+        let path = dir.join(format!("{name}.gltf"));
+        if !path.exists() {
+            println!("note: {} is absent, skipped", path.display());
+            continue;
+        }
+        let scene = lumis_scene::load(&path, &lumis_scene::LoadOptions::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        check_scene(name, &scene);
+    }
 }

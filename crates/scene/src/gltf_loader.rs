@@ -111,6 +111,24 @@ pub(crate) fn load_bytes(
             ));
         }
     }
+    // gltf-json 1.4's validation indexes `accessors` with a primitive's POSITION
+    // index before checking it (and panics): check attribute indices first.
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= root.accessors.len() {
+                    return Err(SceneError::invalid(
+                        path,
+                        format!(
+                            "meshes[{mi}].primitives[{pi}] attribute {semantic:?} refers to accessor {} ({} exist)",
+                            index.value(),
+                            root.accessors.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
     // We handle these ourselves; the crate's validation would reject some of them.
     root.extensions_required.clear();
     let doc = gltf::Document::from_json(root)

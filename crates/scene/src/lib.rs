@@ -52,8 +52,8 @@ mod parts;
 pub mod texture;
 
 pub use camera::Camera;
-pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
 pub use lights::{LightSample, LightSampler};
+pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
 pub use texture::{Texture, Wrap};
 
 /// Options for [`load`].

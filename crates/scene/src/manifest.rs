@@ -218,9 +218,15 @@ fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
     if let Some(c) = spec {
         // Camera values feed the camera basis and the primary rays directly:
         // a NaN here would reach every pixel.
-        for (key, v) in [("look_from", c.look_from), ("look_at", c.look_at), ("up", c.up)] {
+        for (key, v) in [
+            ("look_from", c.look_from),
+            ("look_at", c.look_at),
+            ("up", c.up),
+        ] {
             if let Some(v) = v
-                && !v.iter().all(|x| x.is_finite() && x.abs() <= crate::parts::MAX_COORDINATE)
+                && !v
+                    .iter()
+                    .all(|x| x.is_finite() && x.abs() <= crate::parts::MAX_COORDINATE)
             {
                 return Err(SceneError::invalid(
                     path,

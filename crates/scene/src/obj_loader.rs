@@ -132,12 +132,48 @@ fn texture_file(spec: &str) -> &str {
     spec.split_whitespace().last().unwrap_or(spec)
 }
 
+/// Read and parse an MTL library. Only a regular file is read (an `mtllib`
+/// naming `/dev/zero` must not fill memory), and colour statements are
+/// normalised first: MTL allows `Kd r` for `Kd r r r`, which `tobj` 4.0 does
+/// not parse (it panics on fewer than three numbers); a statement with two
+/// numbers is malformed and dropped here, so the library gets the default
+/// colour for it rather than taking the whole file down.
+fn load_mtl(file: &Path) -> tobj::MTLLoadResult {
+    let bytes = crate::parts::read_file(file).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+    let text = String::from_utf8_lossy(&bytes);
+    let mut fixed = String::with_capacity(text.len() + 16);
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        let key = words.next();
+        if matches!(key, Some("Ka" | "Kd" | "Ks" | "Ke")) {
+            let rest: Vec<&str> = words.collect();
+            match rest.len() {
+                0 | 2 => continue,
+                1 => {
+                    let v = rest[0];
+                    fixed.push_str(&format!("{} {v} {v} {v}\n", key.unwrap_or_default()));
+                    continue;
+                }
+                _ => {}
+            }
+        }
+        fixed.push_str(line);
+        fixed.push('\n');
+    }
+    // tobj's MTL parser has panicked on malformed input before: keep it contained.
+    std::panic::catch_unwind(|| tobj::load_mtl_buf(&mut std::io::Cursor::new(fixed.as_bytes())))
+        .unwrap_or(Err(tobj::LoadError::MaterialParseError))
+}
+
 pub(crate) fn load(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
     // As for glTF: a panic inside the parser on a malformed file must surface
     // as an error naming the file, never abort the caller.
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_inner(path, opts))) {
         Ok(r) => r,
-        Err(_) => Err(SceneError::parse(path, "malformed OBJ/MTL (parser panicked)")),
+        Err(_) => Err(SceneError::parse(
+            path,
+            "malformed OBJ/MTL (parser panicked)",
+        )),
     }
 }
 
@@ -176,11 +212,7 @@ fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
     let mtl_files: RefCell<Vec<(PathBuf, Result<(), String>)>> = RefCell::new(Vec::new());
     let loader = |p: &Path| {
         let full = dir.join(p);
-        if let Err(e) = crate::parts::check_regular_file(&full) {
-            mtl_files.borrow_mut().push((full, Err(format!("cannot be opened ({e})"))));
-            return Err(tobj::LoadError::OpenFileFailed);
-        }
-        let r = tobj::load_mtl(&full);
+        let r = load_mtl(&full);
         let status = match &r {
             Ok(_) => Ok(()),
             Err(tobj::LoadError::OpenFileFailed) => Err("cannot be opened".to_string()),
@@ -215,7 +247,7 @@ fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
                 path.display(),
                 file.display()
             ));
-        } else if let Ok(mats) = tobj::load_mtl(&file) {
+        } else if let Ok(mats) = load_mtl(&file) {
             // Unknown MTL statements, once per file (read again cheaply: MTL files are small).
             for m in &mats.0 {
                 for k in m.unknown_param.keys() {

@@ -82,6 +82,7 @@ pub(crate) fn sanitize_colour(
 
 /// A scalar parameter (roughness, strength, …) that must be finite and within
 /// `[lo, hi]`: otherwise clamped (non-finite → `fallback`) with a warning.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn sanitize_scalar(
     x: f32,
     lo: f32,
@@ -92,7 +93,11 @@ pub(crate) fn sanitize_scalar(
     field: &str,
     warnings: &mut Vec<String>,
 ) -> f32 {
-    let out = if x.is_finite() { x.clamp(lo, hi) } else { fallback };
+    let out = if x.is_finite() {
+        x.clamp(lo, hi)
+    } else {
+        fallback
+    };
     if out != x {
         warnings.push(format!(
             "{}: material '{material}': {field} {x} is outside [{lo}, {hi:e}]; using {out}",
@@ -389,7 +394,11 @@ impl Parts {
                     format!("material '{}': {e}", m.name),
                 ));
             }
-            if !(m.emission.min_element() >= 0.0 && m.emission.max_element() <= MAX_RADIANCE) {
+            // `is_finite` first: glam's min/max_element skip NaN.
+            if !(m.emission.is_finite()
+                && m.emission.min_element() >= 0.0
+                && m.emission.max_element() <= MAX_RADIANCE)
+            {
                 return Err(SceneError::invalid(
                     path,
                     format!(

@@ -178,7 +178,13 @@ impl Texture {
                 .pixels()
                 .map(|p| {
                     // Float images may hold anything; keep texels finite and in [0, 1].
-                    let c = |x: f32| if x.is_finite() { srgb_to_linear(x.clamp(0.0, 1.0)) } else { 0.0 };
+                    let c = |x: f32| {
+                        if x.is_finite() {
+                            srgb_to_linear(x.clamp(0.0, 1.0))
+                        } else {
+                            0.0
+                        }
+                    };
                     Vec3::new(c(p[0]), c(p[1]), c(p[2]))
                 })
                 .collect()
