@@ -60,6 +60,22 @@ impl Geo {
         }
     }
 
+    /// The rectangle `[x0, x1] × [z0, z1]` in the plane `y`, facing −Y, built
+    /// from its four corners so that neighbouring rectangles that share a
+    /// coordinate share their edge vertices bit for bit (no cracks).
+    fn ceiling_rect(y: f32, x0: f32, x1: f32, z0: f32, z1: f32) -> Geo {
+        Geo {
+            positions: vec![
+                Vec3::new(x0, y, z0),
+                Vec3::new(x1, y, z0),
+                Vec3::new(x1, y, z1),
+                Vec3::new(x0, y, z1),
+            ],
+            normals: vec![Vec3::NEG_Y; 4],
+            indices: vec![0, 1, 2, 0, 2, 3],
+        }
+    }
+
     /// An axis-aligned box centred at the origin with half extents `h`, faces outward.
     fn cuboid(h: Vec3) -> Geo {
         let mut g = Geo::default();
@@ -335,18 +351,39 @@ fn small_le() -> Vec3 {
     CORNELL_LE * (0.47 * 0.38) / (SMALL_SIDE * SMALL_SIDE)
 }
 
-/// The Cornell box (x, y, z ∈ [−1, 1], open at +z), inward-facing walls.
-fn cornell_walls(d: &mut Doc) {
+/// The Cornell box (x, y, z ∈ [−1, 1], open at +z), inward-facing walls,
+/// with a `light_x × light_z` ceiling light centred in the ceiling.
+///
+/// The light fills a hole cut in the ceiling, flush with it, rather than
+/// hanging just below it: emitters are two-sided (SCENES.md), and a light a
+/// hair below the ceiling lights the ceiling above it through a hidden slit
+/// with enormous irradiance that only grazing paths find — fireflies for
+/// every estimator, and a variance that defeats any error comparison. The
+/// light's upper side now faces the open space above the box.
+fn cornell_walls(d: &mut Doc, light_x: f32, light_z: f32, le: Vec3) {
     let w = Mat::Diffuse(WHITE);
     d.object(
         "floor",
         &Geo::quad(Vec3::new(-1.0, -1.0, 1.0), Vec3::X * 2.0, Vec3::NEG_Z * 2.0),
         &w,
     );
+    // The ceiling as the eight cells of a 3 × 3 grid around the light.
+    let xs = [-1.0, -0.5 * light_x, 0.5 * light_x, 1.0];
+    let zs = [-1.0, -0.5 * light_z, 0.5 * light_z, 1.0];
+    let mut ceiling = Geo::default();
+    for i in 0..3 {
+        for j in 0..3 {
+            if i == 1 && j == 1 {
+                continue;
+            }
+            ceiling.append(&Geo::ceiling_rect(1.0, xs[i], xs[i + 1], zs[j], zs[j + 1]));
+        }
+    }
+    d.object("ceiling", &ceiling, &w);
     d.object(
-        "ceiling",
-        &Geo::quad(Vec3::new(-1.0, 1.0, -1.0), Vec3::X * 2.0, Vec3::Z * 2.0),
-        &w,
+        "light",
+        &Geo::ceiling_rect(1.0, xs[1], xs[2], zs[1], zs[2]),
+        &Mat::Emitter(le),
     );
     d.object(
         "back",
@@ -365,16 +402,6 @@ fn cornell_walls(d: &mut Doc) {
     );
 }
 
-/// A ceiling light of size `sx × sz` just below the ceiling, facing down.
-fn ceiling_light(d: &mut Doc, sx: f32, sz: f32, y: f32, le: Vec3) {
-    let g = Geo::quad(
-        Vec3::new(-0.5 * sx, y, -0.5 * sz),
-        Vec3::X * sx,
-        Vec3::Z * sz,
-    );
-    d.object("light", &g, &Mat::Emitter(le));
-}
-
 fn cornell_camera(d: &mut Doc) {
     d.camera(Vec3::new(0.0, 0.0, 3.9), Vec3::ZERO, 39.3);
 }
@@ -382,8 +409,7 @@ fn cornell_camera(d: &mut Doc) {
 fn cornell_small_light() -> Doc {
     let mut d = Doc::default();
     cornell_camera(&mut d);
-    cornell_walls(&mut d);
-    ceiling_light(&mut d, SMALL_SIDE, SMALL_SIDE, 0.995, small_le());
+    cornell_walls(&mut d, SMALL_SIDE, SMALL_SIDE, small_le());
     let short = Geo::cuboid(Vec3::new(0.3, 0.3, 0.3));
     let acc = d.geometry(&short);
     d.instance(
@@ -412,8 +438,7 @@ fn cornell_small_light() -> Doc {
 fn cornell_glass() -> Doc {
     let mut d = Doc::default();
     cornell_camera(&mut d);
-    cornell_walls(&mut d);
-    ceiling_light(&mut d, SMALL_SIDE, SMALL_SIDE, 0.995, small_le());
+    cornell_walls(&mut d, SMALL_SIDE, SMALL_SIDE, small_le());
     let s = Geo::sphere(32, 64);
     let acc = d.geometry(&s);
     d.instance(
@@ -617,7 +642,8 @@ fn many_lights() -> Doc {
             0.5 + 0.5 * (2.0 * PI * (hue - 2.0 / 3.0)).cos(),
         )
         .max(Vec3::splat(0.05));
-        let le = colour * 10f32.powf(4.0 * rng.next_f32()) * 0.5;
+        // Scaled so that the room, lit by all 300, is exposed near 1.
+        let le = colour * 10f32.powf(4.0 * rng.next_f32()) * 0.004;
         d.instance(
             &format!("light {i}"),
             &light,
@@ -634,8 +660,7 @@ fn many_lights() -> Doc {
 fn default_scene() -> Doc {
     let mut d = Doc::default();
     cornell_camera(&mut d);
-    cornell_walls(&mut d);
-    ceiling_light(&mut d, 0.47, 0.38, 0.995, CORNELL_LE);
+    cornell_walls(&mut d, 0.47, 0.38, CORNELL_LE);
     let s = Geo::sphere(32, 64);
     let acc = d.geometry(&s);
     d.instance(

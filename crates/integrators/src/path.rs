@@ -230,7 +230,7 @@ pub(crate) fn radiance(
             let q = (beta * eta_scale).max_element().min(1.0);
             if q < 1.0 {
                 if !(u_rr < q) {
-                    break; // also catches q = 0 or NaN
+                    break; // also catches q = 0
                 }
                 beta /= q;
             }
@@ -248,7 +248,7 @@ pub(crate) fn radiance(
 /// `bsdf_pdf`, on triangle `prim` at distance `dist` with |cosθ_y| = `abs_cos_y`.
 ///
 /// The light strategy's density for the same point, converted to solid angle,
-/// is p_A · d² / |cosθ_y| (pbrt-v4 eq. 4.13).
+/// is p_A · d² / |cosθ_y| (from dω = |cosθ_y| dA / d²).
 #[inline]
 fn emitter_hit_weight(scene: &Scene, prim: u32, dist: f32, abs_cos_y: f32, bsdf_pdf: f32) -> f32 {
     let pdf_area = scene.lights.pdf_area(prim);
