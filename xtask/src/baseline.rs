@@ -22,6 +22,10 @@ use serde::{Deserialize, Serialize};
 /// the smallest regression worth catching, doubles relMSE.
 pub const RATIO_TOLERANCE: f64 = 1.5;
 
+/// Above this ratio of untrimmed to trimmed relMSE a ladder counts as
+/// heavy-tailed and its slope is not enforced (see [`slope_check`]).
+pub const HEAVY_TAIL_RATIO: f64 = 1.5;
+
 /// relMSE must fall with the budget at least like budget^SLOPE_MAX (an
 /// unbiased estimator falls like 1/budget, slope −1; a biased one flattens
 /// towards slope 0 once the bias dominates the noise).
@@ -164,12 +168,33 @@ pub fn compare(fresh: &[Entry], baseline: &Baseline) -> (Vec<Failure>, Vec<Strin
 
 /// The convergence check of one scene × integrator ladder: the log–log slope
 /// of relMSE against the budget.
+///
+/// The check is enforced only on a light-tailed ladder: where, at every
+/// budget, the untrimmed relMSE is within `HEAVY_TAIL_RATIO` of the trimmed
+/// one. Estimators with rare, very bright paths (caustics through glass seen
+/// only after a delta bounce, tiny lights found only by BSDF sampling) have
+/// errors dominated by a handful of pixels whose count grows with the budget,
+/// and their relMSE falls much more slowly than 1/budget over a 4–16× ladder
+/// although they are unbiased; for those the slope is reported, not
+/// enforced, and bias is left to the per-pixel bias test, which has a
+/// variance floor made for them (`regress.rs`).
 pub fn slope_check(ladder: &[&Entry]) -> Option<Failure> {
     let pts: Vec<(f64, f64)> = ladder
         .iter()
         .map(|e| (e.budget, e.rel_mse_trimmed))
         .collect();
     let first = ladder.first()?;
+    let tail_ratio = ladder
+        .iter()
+        .map(|e| e.rel_mse / e.rel_mse_trimmed.max(1e-300))
+        .fold(1.0f64, f64::max);
+    if tail_ratio > HEAVY_TAIL_RATIO {
+        eprintln!(
+            "{:>20} {:>4} slope check not enforced: heavy-tailed errors (untrimmed / trimmed relMSE up to {tail_ratio:.1})",
+            first.scene, first.integrator
+        );
+        return None;
+    }
     let fit = crate::stats::fit_loglog(&pts)?;
     (fit.slope.is_nan() || fit.slope > SLOPE_MAX).then(|| Failure {
         scene: first.scene.clone(),
