@@ -172,7 +172,7 @@ impl Scene {
         camera: Camera,
     ) -> Result<Scene, SceneError> {
         let parts = parts::Parts {
-            mesh: parts::MeshData::from_mesh(mesh),
+            mesh,
             materials,
             textures,
             camera: Some(camera),

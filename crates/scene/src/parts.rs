@@ -128,54 +128,10 @@ pub(crate) fn check_regular_file(path: &Path) -> Result<(), std::io::Error> {
     }
 }
 
-/// The triangle soup, with the same layout as [`TriangleMesh`].
-#[derive(Clone, Debug, Default)]
-pub(crate) struct MeshData {
-    pub positions: Vec<Vec3>,
-    pub normals: Vec<Vec3>,
-    pub uvs: Vec<Vec2>,
-    pub triangles: Vec<[u32; 3]>,
-    pub material: Vec<u32>,
-    pub object: Vec<u32>,
-    pub object_names: Vec<String>,
-}
-
-impl MeshData {
-    pub fn from_mesh(m: TriangleMesh) -> MeshData {
-        MeshData {
-            positions: m.positions,
-            normals: m.normals,
-            uvs: m.uvs,
-            triangles: m.triangles,
-            material: m.material,
-            object: m.object,
-            object_names: m.object_names,
-        }
-    }
-
-    pub fn into_mesh(self) -> TriangleMesh {
-        TriangleMesh {
-            positions: self.positions,
-            normals: self.normals,
-            uvs: self.uvs,
-            triangles: self.triangles,
-            material: self.material,
-            object: self.object,
-            object_names: self.object_names,
-        }
-    }
-
-    /// Start a new object; returns its id.
-    pub fn add_object(&mut self, name: String) -> u32 {
-        self.object_names.push(name);
-        (self.object_names.len() - 1) as u32
-    }
-}
-
 /// A loaded but not yet finished scene.
 #[derive(Debug, Default)]
 pub(crate) struct Parts {
-    pub mesh: MeshData,
+    pub mesh: TriangleMesh,
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub camera: Option<Camera>,
@@ -417,7 +373,7 @@ impl Parts {
             }
         }
 
-        let mesh = self.mesh.into_mesh();
+        let mesh = self.mesh;
         let camera = match self.camera {
             Some(c) => c,
             None => {
