@@ -291,6 +291,10 @@ pub struct Accel {
     tris: Vec<LeafTri>,
     /// Slot → triangle index in the mesh.
     prims: Vec<u32>,
+    /// Per mesh triangle: its unit geometric normal, exactly as
+    /// `TriangleMesh::interaction` computes it (`+Z` for triangles that are
+    /// not in the BVH and so are never hit).
+    prim_ng: Vec<Vec3>,
     /// `2·extent + 2·max|coordinate|` of the scene bounds, per axis (for the
     /// node-test error bound).
     scene_slack: Vec3A,
@@ -327,6 +331,12 @@ impl Accel {
                 v2: v[2].into(),
             });
         }
+        let prim_ng = (0..mesh.len() as u32)
+            .map(|prim| {
+                mesh.try_vertices(prim)
+                    .map_or(Vec3::Z, crate::mesh::geometric_normal)
+            })
+            .collect();
         if tris.is_empty() {
             return Accel {
                 build_time: start.elapsed(),
@@ -360,6 +370,7 @@ impl Accel {
             scene_slack,
             tris: leaf,
             prims,
+            prim_ng,
             build_time: start.elapsed(),
         }
     }
@@ -368,6 +379,14 @@ impl Accel {
     /// splits large triangles over several leaves).
     pub fn num_slots(&self) -> usize {
         self.prims.len()
+    }
+
+    /// The unit geometric normal of mesh triangle `prim` (the same bits as
+    /// [`TriangleMesh::interaction`] computes), or `None` out of range. Pass
+    /// it to [`TriangleMesh::interaction_with_ng`].
+    #[inline]
+    pub fn geometric_normal(&self, prim: u32) -> Option<Vec3> {
+        self.prim_ng.get(prim as usize).copied()
     }
 
     /// Number of CWBVH nodes.
@@ -380,6 +399,7 @@ impl Accel {
         self.bvh.nodes.capacity() * std::mem::size_of::<CwBvhNode>()
             + self.tris.capacity() * std::mem::size_of::<LeafTri>()
             + self.prims.capacity() * 4
+            + self.prim_ng.capacity() * std::mem::size_of::<Vec3>()
     }
 
     /// Wall time of [`Accel::build`] (including the leaf data copy).

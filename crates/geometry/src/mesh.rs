@@ -138,7 +138,7 @@ fn barycentric_point(v: [Vec3; 3], b: Vec3) -> (Vec3, Vec3) {
 /// Unit normal of the winding; `+Z` for a degenerate (zero-area) triangle so the
 /// result is always a finite unit vector.
 #[inline]
-fn geometric_normal(v: [Vec3; 3]) -> Vec3 {
+pub(crate) fn geometric_normal(v: [Vec3; 3]) -> Vec3 {
     let n = (v[1] - v[0]).cross(v[2] - v[0]);
     let len = n.length();
     if len > 0.0 && len.is_finite() {
@@ -451,8 +451,31 @@ impl TriangleMesh {
         (p, err, geometric_normal(v))
     }
 
+    /// The point of [`Self::point_on`] and its error bound, without the normal
+    /// (for callers that cache it).
+    #[inline]
+    pub fn point_and_error(&self, prim: u32, b: Vec3) -> (Vec3, Vec3) {
+        barycentric_point(self.vertices(prim), b)
+    }
+
     /// The full [`SurfaceInteraction`] at barycentrics `b` on `prim`.
     pub fn interaction_at(&self, prim: u32, b: Vec3) -> SurfaceInteraction {
+        self.interaction_at_impl(prim, b, None)
+    }
+
+    /// [`Self::interaction`] with the unit geometric normal of `hit.prim`
+    /// already known (e.g. [`crate::Accel::geometric_normal`], which caches
+    /// exactly the value computed here), saving a cross product, a square
+    /// root and a division per hit. `ng = None` computes it.
+    pub fn interaction_with_ng(&self, hit: &Hit, ng: Option<Vec3>) -> SurfaceInteraction {
+        let b1 = hit.b1.clamp(0.0, 1.0);
+        let b2 = hit.b2.clamp(0.0, 1.0);
+        let b = Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2);
+        self.interaction_at_impl(hit.prim, b, ng)
+    }
+
+    #[inline]
+    fn interaction_at_impl(&self, prim: u32, b: Vec3, ng: Option<Vec3>) -> SurfaceInteraction {
         let [i0, i1, i2] = self.triangles[prim as usize];
         let v = [
             self.positions[i0 as usize],
@@ -460,7 +483,10 @@ impl TriangleMesh {
             self.positions[i2 as usize],
         ];
         let (p, p_error) = barycentric_point(v, b);
-        let ng = geometric_normal(v);
+        let ng = match ng {
+            Some(n) => n,
+            None => geometric_normal(v),
+        };
         let ns = match (
             self.normals.get(i0 as usize),
             self.normals.get(i1 as usize),

@@ -133,7 +133,10 @@ pub(crate) fn radiance(
 
     // A ray that escapes ends the path: there is no environment light.
     while let Some(hit) = intersect(scene, params, &ray) {
-        let si = scene.mesh.interaction(&ray, &hit);
+        // Same as `scene.mesh.interaction(&ray, &hit)`, with the cached normal.
+        let si = scene
+            .mesh
+            .interaction_with_ng(&hit, scene.accel.geometric_normal(hit.prim));
         // Rays are spawned with unit directions, so t is the distance.
         let wo = -ray.dir.normalize_or_zero();
         let ng = si.ng;

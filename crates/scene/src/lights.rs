@@ -63,6 +63,9 @@ struct EmissiveObject {
     object: u32,
     /// Emissive triangles of the object with Φ > 0, in the table's order.
     prims: Vec<u32>,
+    /// Unit geometric normal of each of `prims` (`TriangleMesh::point_on`'s,
+    /// cached: it does not depend on the sampled point).
+    normals: Vec<Vec3>,
     /// Alias table over `prims` weighted by Φ.
     table: AliasTable,
     /// Σ Φ over `prims`.
@@ -124,9 +127,14 @@ impl LightSampler {
                 continue;
             };
             let power = weights.iter().sum();
+            let normals = prims
+                .iter()
+                .map(|&prim| mesh.point_on(prim, Vec3::X).2)
+                .collect();
             objects.push(EmissiveObject {
                 object,
                 prims,
+                normals,
                 table,
                 power,
             });
@@ -176,7 +184,9 @@ impl LightSampler {
     pub fn sample(&self, mesh: &TriangleMesh, u_light: Vec2, u_point: Vec2) -> Option<LightSample> {
         let table = self.object_table.as_ref()?;
         let obj = self.objects.get(table.sample_one(u_light.x))?;
-        let prim = *obj.prims.get(obj.table.sample_one(u_light.y))?;
+        let k = obj.table.sample_one(u_light.y);
+        let prim = *obj.prims.get(k)?;
+        let n = *obj.normals.get(k)?;
         if prim as usize >= mesh.triangles.len() {
             return None;
         }
@@ -186,7 +196,8 @@ impl LightSampler {
         }
         let [p0, p1, p2] = mesh.vertices(prim);
         let (_, bary) = sample_triangle(p0, p1, p2, u_point);
-        let (p, p_error, n) = mesh.point_on(prim, bary);
+        // Same as `mesh.point_on(prim, bary)`, with the cached normal.
+        let (p, p_error) = mesh.point_and_error(prim, bary);
         Some(LightSample {
             p,
             p_error,
