@@ -101,20 +101,6 @@ fn mis_close_to_best_with_glass() {
     );
 }
 
-fn load_generated(name: &str) -> Option<Scene> {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenes")
-        .join(format!("{name}.gltf"));
-    if !path.exists() {
-        println!("note: {} is absent, skipped", path.display());
-        return None;
-    }
-    Some(
-        lumis_scene::load(&path, &lumis_scene::LoadOptions::default())
-            .unwrap_or_else(|e| panic!("{e}")),
-    )
-}
-
 /// The same claims on the generated glTF scenes (when present).
 #[test]
 fn claims_hold_on_generated_scenes() {

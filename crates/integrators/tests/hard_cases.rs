@@ -57,31 +57,10 @@ fn stats(
     block_stats(&runs)
 }
 
-/// Largest |t| between two sets of block statistics (blocks where both are
-/// exactly equal and have zero spread count as t = 0).
-fn max_t(a: &[([f64; 3], [f64; 3])], b: &[([f64; 3], [f64; 3])], scale_b: f64) -> f64 {
-    let mut worst = 0.0f64;
-    for ((ma, sa), (mb, sb)) in a.iter().zip(b) {
-        for c in 0..3 {
-            let d = ma[c] - mb[c] * scale_b;
-            let se = (sa[c] * sa[c] + sb[c] * sb[c] * scale_b * scale_b).sqrt();
-            let t = if se > 0.0 {
-                d.abs() / se
-            } else if d.abs() <= 1e-6 * ma[c].abs().max(1e-30) {
-                0.0
-            } else {
-                f64::INFINITY
-            };
-            worst = worst.max(t);
-        }
-    }
-    worst
-}
-
 /// Largest |t| of block means against an exact value per block and channel.
 fn max_t_exact(a: &[([f64; 3], [f64; 3])], exact: &[[f64; 3]]) -> f64 {
     let zero: Vec<_> = exact.iter().map(|e| (*e, [0.0; 3])).collect();
-    max_t(a, &zero, 1.0)
+    max_block_t(a, &zero, 1.0).0
 }
 
 fn all_kinds_finite(scene: &Scene, what: &str, spp: u32) {
@@ -427,7 +406,7 @@ fn awkward_emitters_no_nan_and_estimators_agree() {
     let mis = stats(&scene, IntegratorKind::Mis, 8, 4, 0);
     for kind in [IntegratorKind::Bsdf, IntegratorKind::Nee] {
         let other = stats(&scene, kind, 8, 4, 100);
-        let t = max_t(&other, &mis, 1.0);
+        let t = max_block_t(&other, &mis, 1.0).0;
         assert!(
             t < crit,
             "awkward emitters: {kind} vs MIS: max |t| {t} ≥ {crit}"
@@ -444,7 +423,7 @@ fn many_lights_twelve_orders() {
     // all the power): compare NEE with MIS, both power-proportional.
     let mis = stats(&scene, IntegratorKind::Mis, 8, 3, 0);
     let nee = stats(&scene, IntegratorKind::Nee, 8, 3, 100);
-    let t = max_t(&nee, &mis, 1.0);
+    let t = max_block_t(&nee, &mis, 1.0).0;
     assert!(t < crit, "many lights: NEE vs MIS: max |t| {t} ≥ {crit}");
 }
 
@@ -469,7 +448,7 @@ fn scaled_scenes_match_the_unscaled_one() {
     for (i, s) in [1e-3f32, 1e5].into_iter().enumerate() {
         let sc = scaled(&base, s);
         let st = stats(&sc, IntegratorKind::Mis, 8, 5, 100 * (i as u64 + 1));
-        let t = max_t(&st, &reference, 1.0);
+        let t = max_block_t(&st, &reference, 1.0).0;
         assert!(t < crit, "scale {s}: max |t| {t} ≥ {crit}");
         // Every estimator renders the scaled scenes without NaN.
         all_kinds_finite(&sc, &format!("Cornell ×{s}"), 2);
@@ -483,7 +462,7 @@ fn wrong_expectations_are_rejected() {
     let base = cornell(Cornell::SmallLight { half: 0.2 });
     let reference = stats(&base, IntegratorKind::Mis, 8, 5, 0);
     let sc = stats(&scaled(&base, 1e5), IntegratorKind::Mis, 8, 5, 100);
-    let t = max_t(&sc, &reference, 1.25);
+    let t = max_block_t(&sc, &reference, 1.25).0;
     assert!(
         t >= crit,
         "a 25 % error was not rejected: max |t| {t} < {crit}"

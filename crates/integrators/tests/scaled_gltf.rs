@@ -124,27 +124,6 @@ fn stats(scene: &Scene, seed0: u64, what: &str) -> Stats {
     block_stats(&runs)
 }
 
-/// Largest Welch |t| between `a` and `b` scaled by `scale_b` (blocks where
-/// both are exactly equal with zero spread count as t = 0).
-fn max_t(a: &Stats, b: &Stats, scale_b: f64) -> f64 {
-    let mut worst = 0.0f64;
-    for ((ma, sa), (mb, sb)) in a.iter().zip(b) {
-        for c in 0..3 {
-            let d = ma[c] - mb[c] * scale_b;
-            let se = (sa[c] * sa[c] + sb[c] * sb[c] * scale_b * scale_b).sqrt();
-            let t = if se > 0.0 {
-                d.abs() / se
-            } else if d == 0.0 {
-                0.0
-            } else {
-                f64::INFINITY
-            };
-            worst = worst.max(t);
-        }
-    }
-    worst
-}
-
 /// The source document, its unscaled scene and that scene's statistics,
 /// shared by both tests (computed once).
 fn reference() -> Option<&'static (Value, Scene, Stats)> {
@@ -196,7 +175,7 @@ fn scaled_scenes_match_unscaled() {
         assert_eq!(c.aspect, c0.aspect, "s = {s:e}: aspect");
 
         let st = stats(&scene, 1000 * (k as u64 + 1), &format!("s = {s:e}"));
-        let t = max_t(&st, base_stats, 1.0);
+        let t = max_block_t(&st, base_stats, 1.0).0;
         println!("s = {s:e}: max |t| = {t:.3} (critical {crit:.3})");
         assert!(
             t < crit,
@@ -218,13 +197,13 @@ fn wrong_expectations_are_rejected() {
     let small = load_json(&rewrite(doc, SCALES[0], 1.0), "wrong-expectation");
     // Seeds disjoint from every other render in this file.
     let st = stats(&small, 10_000, "s = 1e-3 (wrong expectation)");
-    let t = max_t(&st, base_stats, 1.2);
+    let t = max_block_t(&st, base_stats, 1.2).0;
     println!("1e-3 vs 1.2 × unscaled: max |t| = {t:.3} (critical {crit:.3})");
     assert!(t > crit, "1.2 × unscaled not rejected: max |t| = {t}");
 
     let bright = load_json(&rewrite(doc, SCALES[1], 2.0), "doubled-emitter");
     let st = stats(&bright, 20_000, "s = 1e5, doubled emitter");
-    let t = max_t(&st, base_stats, 1.0);
+    let t = max_block_t(&st, base_stats, 1.0).0;
     println!("1e5 with doubled emitter vs unscaled: max |t| = {t:.3} (critical {crit:.3})");
     assert!(t > crit, "doubled emitter not rejected: max |t| = {t}");
 }

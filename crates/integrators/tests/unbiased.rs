@@ -51,32 +51,11 @@ fn runs(scene: &Scene, kind: IntegratorKind, bias: Bias) -> Vec<Vec<[f64; 3]>> {
         .collect()
 }
 
-/// Largest |t| over blocks and channels between two sets of runs.
-fn max_t(a: &[Vec<[f64; 3]>], b: &[Vec<[f64; 3]>]) -> f64 {
-    let (sa, sb) = (block_stats(a), block_stats(b));
-    let mut worst = 0.0f64;
-    for ((ma, ea), (mb, eb)) in sa.iter().zip(&sb) {
-        for c in 0..3 {
-            let se = (ea[c] * ea[c] + eb[c] * eb[c]).sqrt();
-            let d = (ma[c] - mb[c]).abs();
-            let t = if se > 0.0 {
-                d / se
-            } else if d > 1e-9 {
-                f64::INFINITY
-            } else {
-                0.0
-            };
-            worst = worst.max(t);
-        }
-    }
-    worst
-}
-
 fn check_scene(name: &str, scene: &Scene) -> [Vec<Vec<[f64; 3]>>; 3] {
     let crit = critical_t();
     let all = IntegratorKind::ALL.map(|k| runs(scene, k, Bias::None));
     for (i, j) in [(0, 1), (0, 2), (1, 2)] {
-        let t = max_t(&all[i], &all[j]);
+        let t = max_block_t(&block_stats(&all[i]), &block_stats(&all[j]), 1.0).0;
         println!(
             "{name}: {} vs {}: max |t| = {t:.2} (critical {crit:.2})",
             IntegratorKind::ALL[i],
@@ -105,7 +84,7 @@ fn small_light_bsdf_nee_mis_agree_and_bias_is_rejected() {
     ] {
         let wrong = runs(&scene, kind, bias);
         // Compare with the correct NEE estimator (the least noisy here).
-        let t = max_t(&all[1], &wrong);
+        let t = max_block_t(&block_stats(&all[1]), &block_stats(&wrong), 1.0).0;
         println!("small light: nee vs {kind} with {bias:?}: max |t| = {t:.2}");
         assert!(
             t >= crit,

@@ -110,48 +110,12 @@ fn runs(
         .collect()
 }
 
-/// Largest |t| over blocks and channels between two sets of runs, with the
-/// block and channel where it occurs.
-fn max_t(a: &[Vec<[f64; 3]>], b: &[Vec<[f64; 3]>]) -> (f64, usize, usize) {
-    let (sa, sb) = (block_stats(a), block_stats(b));
-    let mut worst = (0.0f64, 0, 0);
-    for (i, ((ma, ea), (mb, eb))) in sa.iter().zip(&sb).enumerate() {
-        for c in 0..3 {
-            let se = (ea[c] * ea[c] + eb[c] * eb[c]).sqrt();
-            let d = (ma[c] - mb[c]).abs();
-            let t = if se > 0.0 {
-                d / se
-            } else if d > 1e-9 {
-                f64::INFINITY
-            } else {
-                0.0
-            };
-            if t > worst.0 {
-                worst = (t, i, c);
-            }
-        }
-    }
-    worst
-}
-
-fn load(name: &str) -> Option<Scene> {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenes")
-        .join(format!("{name}.gltf"));
-    if !path.exists() {
-        println!("note: {} is absent, skipped", path.display());
-        return None;
-    }
-    Some(
-        lumis_scene::load(&path, &lumis_scene::LoadOptions::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display())),
-    )
-}
-
 /// Checks the three estimators against the reference, then that `wrong`
 /// (an estimator with a bias) is rejected.
 fn check_scene(name: &str, spp: Spp, wrong: (IntegratorKind, Bias)) {
-    let Some(scene) = load(name) else { return };
+    let Some(scene) = load_generated(name) else {
+        return;
+    };
     let crit = critical_t();
     let start = std::time::Instant::now();
     let reference = runs(&scene, IntegratorKind::Mis, spp.reference, Bias::None, 0);
@@ -161,7 +125,7 @@ fn check_scene(name: &str, spp: Spp, wrong: (IntegratorKind, Bias)) {
             continue;
         };
         let est = runs(&scene, kind, n, Bias::None, 1 + k as u64);
-        let (t, b, c) = max_t(&est, &reference);
+        let (t, b, c) = max_block_t(&block_stats(&est), &block_stats(&reference), 1.0);
         println!(
             "{name}: {kind} ({n} spp) vs mis reference ({} spp): max |t| = {t:.2} at block {b} channel {c} (critical {crit:.2})",
             spp.reference
@@ -174,7 +138,7 @@ fn check_scene(name: &str, spp: Spp, wrong: (IntegratorKind, Bias)) {
     let (kind, bias) = wrong;
     let n = spp.of(kind).expect("the biased estimator is compared");
     let est = runs(&scene, kind, n, bias, 9);
-    let (t, b, c) = max_t(&est, &reference);
+    let (t, b, c) = max_block_t(&block_stats(&est), &block_stats(&reference), 1.0);
     println!("{name}: {kind} with {bias:?}: max |t| = {t:.2} at block {b} channel {c}");
     assert!(
         t >= crit,

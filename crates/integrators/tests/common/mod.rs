@@ -321,3 +321,48 @@ pub fn assert_finite(image: &Image, what: &str) {
         );
     }
 }
+
+/// Per-block, per-channel statistics as [`block_stats`] returns them:
+/// (mean, standard error of the mean).
+pub type BlockStats = [([f64; 3], [f64; 3])];
+
+/// The largest Welch |t| = |m_a − s·m_b| / √(se_a² + s²·se_b²) over blocks and
+/// channels between `a` and `b` scaled by `s = scale_b`, with its block and
+/// channel. Where both spreads are zero, means equal to 1e-6 relative give
+/// t = 0 and different ones t = ∞.
+pub fn max_block_t(a: &BlockStats, b: &BlockStats, scale_b: f64) -> (f64, usize, usize) {
+    let mut worst = (0.0f64, 0, 0);
+    for (i, ((ma, sa), (mb, sb))) in a.iter().zip(b).enumerate() {
+        for c in 0..3 {
+            let d = (ma[c] - mb[c] * scale_b).abs();
+            let se = (sa[c] * sa[c] + sb[c] * sb[c] * scale_b * scale_b).sqrt();
+            let t = if se > 0.0 {
+                d / se
+            } else if d <= 1e-6 * ma[c].abs().max((mb[c] * scale_b).abs()) {
+                0.0
+            } else {
+                f64::INFINITY
+            };
+            if t > worst.0 {
+                worst = (t, i, c);
+            }
+        }
+    }
+    worst
+}
+
+/// One of the generated scenes in `scenes/` (`cargo xtask scenes`), or `None`
+/// with a printed note when it is absent.
+pub fn load_generated(name: &str) -> Option<Scene> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes")
+        .join(format!("{name}.gltf"));
+    if !path.exists() {
+        println!("note: {} is absent, skipped", path.display());
+        return None;
+    }
+    Some(
+        lumis_scene::load(&path, &lumis_scene::LoadOptions::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+}
