@@ -47,7 +47,8 @@ impl Img {
     /// the `w × h` render, so the mean of those is its exact expectation: a
     /// 128² reference serves 64² regression renders without re-rendering.
     pub fn downsample(&self, factor: usize) -> Result<Img> {
-        if factor == 0 || self.width % factor != 0 || self.height % factor != 0 {
+        if factor == 0 || !self.width.is_multiple_of(factor) || !self.height.is_multiple_of(factor)
+        {
             bail!(
                 "cannot downsample {}x{} by {factor}",
                 self.width,
@@ -84,7 +85,10 @@ impl Img {
         if self.width == width && self.height == height {
             return Ok(self.clone());
         }
-        if width == 0 || self.width % width != 0 || self.width / width * height != self.height {
+        if width == 0
+            || !self.width.is_multiple_of(width)
+            || self.width / width * height != self.height
+        {
             bail!(
                 "reference is {}x{}, cannot serve a {width}x{height} render",
                 self.width,

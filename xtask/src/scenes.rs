@@ -175,7 +175,7 @@ fn lum(c: Vec3) -> f32 {
 
 impl Doc {
     fn view(&mut self, bytes: &[u8]) -> usize {
-        while self.buffer.len() % 4 != 0 {
+        while !self.buffer.len().is_multiple_of(4) {
             self.buffer.push(0);
         }
         let offset = self.buffer.len();

@@ -82,10 +82,10 @@ fn install_interrupt_handler(quiet: bool) {
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
     });
-    if let Err(e) = r {
-        if !quiet {
-            eprintln!("warning: cannot install the Ctrl-C handler: {e}");
-        }
+    if let Err(e) = r
+        && !quiet
+    {
+        eprintln!("warning: cannot install the Ctrl-C handler: {e}");
     }
 }
 

@@ -457,11 +457,11 @@ impl Accel {
             intersect_node(node, r, t_best, state.oct_inv4),
             {
                 let slot = state.primitive_id as usize;
-                if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best) {
-                    if t < t_best {
-                        t_best = t;
-                        best = Some((slot, b1, b2));
-                    }
+                if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best)
+                    && t < t_best
+                {
+                    t_best = t;
+                    best = Some((slot, b1, b2));
                 }
             }
         );
@@ -486,11 +486,11 @@ impl Accel {
                 intersect_node(node, r, r.t_max, state.oct_inv4),
                 {
                     let slot = state.primitive_id as usize;
-                    if let Some((t, _, _)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max) {
-                        if t < r.t_max {
-                            hit = true;
-                            break 'outer;
-                        }
+                    if let Some((t, _, _)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max)
+                        && t < r.t_max
+                    {
+                        hit = true;
+                        break 'outer;
                     }
                 }
             );

@@ -213,11 +213,11 @@ impl TriangleMesh {
         let mut hi = Vec3::NEG_INFINITY;
         for t in &self.triangles {
             for &i in t {
-                if let Some(p) = self.positions.get(i as usize) {
-                    if p.is_finite() {
-                        lo = lo.min(*p);
-                        hi = hi.max(*p);
-                    }
+                if let Some(p) = self.positions.get(i as usize)
+                    && p.is_finite()
+                {
+                    lo = lo.min(*p);
+                    hi = hi.max(*p);
                 }
             }
         }

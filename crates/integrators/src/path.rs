@@ -213,13 +213,13 @@ pub(crate) fn radiance(
             break;
         }
         beta *= bs.weight;
-        if let Bsdf::Dielectric { eta } = bsdf {
-            if bs.wi.z * wo_local.z < 0.0 {
-                // Refraction scaled radiance by 1/η′²; undo it for roulette
-                // (pbrt-v4 `etaScale`), η′ = IOR on wi's side / IOR on wo's side.
-                let etap = if wo_local.z > 0.0 { eta } else { 1.0 / eta };
-                eta_scale *= etap * etap;
-            }
+        if let Bsdf::Dielectric { eta } = bsdf
+            && bs.wi.z * wo_local.z < 0.0
+        {
+            // Refraction scaled radiance by 1/η′²; undo it for roulette
+            // (pbrt-v4 `etaScale`), η′ = IOR on wi's side / IOR on wo's side.
+            let etap = if wo_local.z > 0.0 { eta } else { 1.0 / eta };
+            eta_scale *= etap * etap;
         }
         if !(beta.max_element() > 0.0) {
             break;

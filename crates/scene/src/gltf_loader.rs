@@ -610,14 +610,13 @@ impl<'a> Loader<'a> {
         self.parts.warnings.append(&mut w);
         if emission != Vec3::ZERO
             && let Some(info) = m.emissive_texture()
+            && let Some(t) = self.texture(info.texture(), "emissive")
         {
-            if let Some(t) = self.texture(info.texture(), "emissive") {
-                let mean = self.parts.textures[t as usize].mean();
-                emission *= mean;
-                self.warn(format!(
-                    "material '{name}': emissive texture approximated by its mean colour {mean:?}"
-                ));
-            }
+            let mean = self.parts.textures[t as usize].mean();
+            emission *= mean;
+            self.warn(format!(
+                "material '{name}': emissive texture approximated by its mean colour {mean:?}"
+            ));
         }
         self.parts.materials.push(Material {
             name,

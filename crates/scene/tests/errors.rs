@@ -316,7 +316,7 @@ fn glb_roundtrip() {
         json.push(b' ');
     }
     let mut binp = bin.clone();
-    while binp.len() % 4 != 0 {
+    while !binp.len().is_multiple_of(4) {
         binp.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + binp.len();

@@ -398,14 +398,13 @@ fn check_scene(s: &Scene) -> Result<(), String> {
     }
     for k in 0..8 {
         let u = Vec2::new(k as f32 / 8.0 + 0.01, 0.37 + 0.07 * k as f32);
-        if let Some(ls) = s.lights.sample(&s.mesh, u, Vec2::new(u.y, u.x)) {
-            if !(ls.p.is_finite()
+        if let Some(ls) = s.lights.sample(&s.mesh, u, Vec2::new(u.y, u.x))
+            && !(ls.p.is_finite()
                 && ls.n.is_finite()
                 && ls.pdf_area.is_finite()
                 && ls.pdf_area > 0.0)
-            {
-                return Err(format!("light sample {ls:?}"));
-            }
+        {
+            return Err(format!("light sample {ls:?}"));
         }
     }
     // A few camera rays: the hit and its shading data must be finite.
@@ -515,11 +514,11 @@ fn base_glb() -> Vec<u8> {
     let mut doc: Value = serde_json::from_str(&text).unwrap();
     doc["buffers"][0].as_object_mut().unwrap().remove("uri");
     let mut json = serde_json::to_vec(&doc).unwrap();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut bin = common::quad_buffer();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
