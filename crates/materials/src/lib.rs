@@ -478,20 +478,7 @@ impl Bsdf {
                     return None;
                 }
                 let pdf = microfacet::reflection_pdf(wo, wi, alpha);
-                let f = self.eval(wo, wi);
-                if !(pdf > 0.0) {
-                    return None;
-                }
-                let weight = f * (wi.z / pdf);
-                if !weight.is_finite() {
-                    return None;
-                }
-                Some(BsdfSample {
-                    wi: flip_z(wi, flip),
-                    weight,
-                    pdf,
-                    is_delta: false,
-                })
+                self.reflection_sample(wo, wi, pdf, flip)
             }
             Bsdf::Plastic { albedo, eta, alpha } => {
                 let flip = wo.z < 0.0;
@@ -507,22 +494,30 @@ impl Bsdf {
                 if !(wi.z > 0.0) {
                     return None;
                 }
-                let pdf = self.pdf(wo, wi);
-                if !(pdf > 0.0) {
-                    return None;
-                }
-                let weight = self.eval(wo, wi) * (wi.z / pdf);
-                if !weight.is_finite() {
-                    return None;
-                }
-                Some(BsdfSample {
-                    wi: flip_z(wi, flip),
-                    weight,
-                    pdf,
-                    is_delta: false,
-                })
+                self.reflection_sample(wo, wi, self.pdf(wo, wi), flip)
             }
         }
+    }
+
+    /// The sample of a non-delta reflection at `wi`, drawn with density `pdf`
+    /// (`wo` and `wi` in the frame where `wo.z > 0`): weight = f·cosθi/pdf.
+    /// `None` where the density vanishes or the weight is not finite; `flip`
+    /// maps `wi` back to the side `wo` really is on.
+    #[inline]
+    fn reflection_sample(&self, wo: Vec3, wi: Vec3, pdf: f32, flip: bool) -> Option<BsdfSample> {
+        if !(pdf > 0.0) {
+            return None;
+        }
+        let weight = self.eval(wo, wi) * (wi.z / pdf);
+        if !weight.is_finite() {
+            return None;
+        }
+        Some(BsdfSample {
+            wi: flip_z(wi, flip),
+            weight,
+            pdf,
+            is_delta: false,
+        })
     }
 }
 

@@ -311,27 +311,8 @@ fn glb_roundtrip() {
     let json = common::quad_gltf("", "", DIFFUSE, NODE);
     let start = json.find(r#", "uri""#).unwrap();
     let end = start + json[start..].find('}').unwrap();
-    let mut json = format!("{}{}", &json[..start], &json[end..]).into_bytes();
-    while json.len() % 4 != 0 {
-        json.push(b' ');
-    }
-    let mut binp = bin.clone();
-    while !binp.len().is_multiple_of(4) {
-        binp.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + binp.len();
-    let glb = [
-        b"glTF".as_slice(),
-        &2u32.to_le_bytes(),
-        &(total as u32).to_le_bytes(),
-        &(json.len() as u32).to_le_bytes(),
-        b"JSON",
-        &json,
-        &(binp.len() as u32).to_le_bytes(),
-        b"BIN\0",
-        &binp,
-    ]
-    .concat();
+    let json = format!("{}{}", &json[..start], &json[end..]);
+    let glb = common::glb(json.as_bytes(), &bin);
     let p = common::write(&dir, "quad.glb", &glb);
     let s = load(&p, &LoadOptions::default()).unwrap();
     assert_eq!(s.mesh.len(), 2);

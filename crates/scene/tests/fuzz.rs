@@ -513,27 +513,7 @@ fn base_glb() -> Vec<u8> {
     let text = base_gltf();
     let mut doc: Value = serde_json::from_str(&text).unwrap();
     doc["buffers"][0].as_object_mut().unwrap().remove("uri");
-    let mut json = serde_json::to_vec(&doc).unwrap();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    let mut bin = common::quad_buffer();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    [
-        b"glTF".as_slice(),
-        &2u32.to_le_bytes(),
-        &(total as u32).to_le_bytes(),
-        &(json.len() as u32).to_le_bytes(),
-        b"JSON",
-        &json,
-        &(bin.len() as u32).to_le_bytes(),
-        b"BIN\0",
-        &bin,
-    ]
-    .concat()
+    common::glb(&serde_json::to_vec(&doc).unwrap(), &common::quad_buffer())
 }
 
 const BASE_OBJ: &str = "mtllib m.mtl\no box\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nusemtl white\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\ng lamp\nv 0 0 1\nv 1 0 1\nv 1 1 1\nusemtl lamp\nf -3 -2 -1\ng glass\nusemtl glass\nf 1 2 3 4\ng shiny\nusemtl plastic\nf 4 3 2\ng metal\nusemtl metal\nf 1 3 2\n";

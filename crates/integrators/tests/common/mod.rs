@@ -137,22 +137,7 @@ pub fn cornell(variant: Cornell) -> Scene {
     );
     match variant {
         Cornell::SmallLight { .. } => {
-            cuboid(
-                &mut mesh,
-                Mat4::from_translation(Vec3::new(-0.35, -0.4, -0.3))
-                    * Mat4::from_rotation_y(0.3)
-                    * Mat4::from_scale(Vec3::new(0.3, 0.6, 0.3)),
-                0,
-                "tall",
-            );
-            cuboid(
-                &mut mesh,
-                Mat4::from_translation(Vec3::new(0.4, -0.7, 0.3))
-                    * Mat4::from_rotation_y(-0.3)
-                    * Mat4::from_scale(Vec3::splat(0.3)),
-                0,
-                "short",
-            );
+            two_blocks(&mut mesh, 0, 0);
         }
         Cornell::Glass => {
             sphere(&mut mesh, Vec3::new(0.3, -0.55, 0.2), 0.45, 3, 4, "glass");
@@ -180,6 +165,26 @@ pub fn cornell(variant: Cornell) -> Scene {
     Scene::new(mesh, materials, vec![], camera).expect("valid Cornell box")
 }
 
+/// The Cornell box's tall and short blocks, with materials `tall` and `short`.
+fn two_blocks(mesh: &mut TriangleMesh, tall: u32, short: u32) {
+    cuboid(
+        mesh,
+        Mat4::from_translation(Vec3::new(-0.35, -0.4, -0.3))
+            * Mat4::from_rotation_y(0.3)
+            * Mat4::from_scale(Vec3::new(0.3, 0.6, 0.3)),
+        tall,
+        "tall",
+    );
+    cuboid(
+        mesh,
+        Mat4::from_translation(Vec3::new(0.4, -0.7, 0.3))
+            * Mat4::from_rotation_y(-0.3)
+            * Mat4::from_scale(Vec3::splat(0.3)),
+        short,
+        "short",
+    );
+}
+
 /// The seed's last scene: no walls, a huge dim ceiling lamp (10×10, 33× the
 /// side of the glass scene's light and 100× dimmer) over a floor with two
 /// blocks. (With a 3×3 lamp NEE still wins; the lamp must fill most of the
@@ -198,22 +203,7 @@ pub fn huge_dim_light() -> Scene {
         1,
         "light",
     );
-    cuboid(
-        &mut mesh,
-        Mat4::from_translation(Vec3::new(-0.35, -0.4, -0.3))
-            * Mat4::from_rotation_y(0.3)
-            * Mat4::from_scale(Vec3::new(0.3, 0.6, 0.3)),
-        0,
-        "tall",
-    );
-    cuboid(
-        &mut mesh,
-        Mat4::from_translation(Vec3::new(0.4, -0.7, 0.3))
-            * Mat4::from_rotation_y(-0.3)
-            * Mat4::from_scale(Vec3::splat(0.3)),
-        2,
-        "short",
-    );
+    two_blocks(&mut mesh, 0, 2);
     let materials = vec![
         diffuse("white", 0.75),
         emitter("light", Rgb::new(1.0, 0.85, 0.6) * le),

@@ -97,3 +97,29 @@ pub fn write(dir: &Path, name: &str, text: &[u8]) -> PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// A binary glTF (GLB 2.0) of a `json` chunk and a `bin` chunk, each padded
+/// to 4 bytes (JSON with spaces, BIN with zeros) as the specification asks.
+pub fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let mut json = json.to_vec();
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    let mut bin = bin.to_vec();
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    [
+        b"glTF".as_slice(),
+        &2u32.to_le_bytes(),
+        &(total as u32).to_le_bytes(),
+        &(json.len() as u32).to_le_bytes(),
+        b"JSON",
+        &json,
+        &(bin.len() as u32).to_le_bytes(),
+        b"BIN\0",
+        &bin,
+    ]
+    .concat()
+}
