@@ -149,7 +149,12 @@ where
                 .y_label_formatter(&|v| fmt_tick(*v))
                 .label_style(("sans-serif", 14));
         } else {
-            mesh.x_labels(0).y_labels(0);
+            // No font: no labels, and no axes either (plotters measures the
+            // axis label area with the font even when there are no labels).
+            mesh.x_labels(0)
+                .y_labels(0)
+                .disable_x_axis()
+                .disable_y_axis();
         }
         mesh.draw().map_err(|e| anyhow!("plot: {e}"))?;
     }
