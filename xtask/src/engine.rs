@@ -134,6 +134,7 @@ pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
         max_depth: job.max_depth,
         seed: job.seed,
         threads: 0,
+        light: Default::default(),
     };
     let cancel = AtomicBool::new(false);
     let r = render(scene, &settings, budget, &cancel, |_| {})

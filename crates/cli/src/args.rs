@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::{ArgGroup, Args, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use lumis_cli::ImageFormat;
-use lumis_integrators::{IntegratorKind, UNBOUNDED_DEPTH};
+use lumis_integrators::{IntegratorKind, LightSampling, LightSelection, UNBOUNDED_DEPTH};
 
 /// Largest width or height accepted on the command line. The pixel count is
 /// further limited by the renderer (`lumis_integrators::MAX_PIXELS`).
@@ -119,6 +119,17 @@ pub struct RenderArgs {
     /// Estimator [default: mis, or the manifest's integrator].
     #[arg(long, value_enum)]
     pub integrator: Option<Integrator>,
+
+    /// How a point on an emitting triangle is sampled: `area` (the seed's
+    /// method, uniform by area) or `solid-angle` (uniform over the spherical
+    /// triangle, cosine-warped).
+    #[arg(long, value_name = "MODE", default_value = "solid-angle")]
+    pub light_sampling: LightSampling,
+
+    /// How a light is selected: `power` (the seed's alias tables) or `bvh`
+    /// (light BVH: power, distance and orientation).
+    #[arg(long, value_name = "MODE", default_value = "bvh")]
+    pub light_selection: LightSelection,
 
     /// Samples per pixel [default: 64, or the manifest's spp].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000_000))]

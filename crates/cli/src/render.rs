@@ -33,6 +33,10 @@ pub const SCENE_EXTENSIONS: [&str; 4] = ["gltf", "glb", "obj", "toml"];
 #[derive(Debug, Serialize)]
 struct Stats {
     integrator: &'static str,
+    /// `--light-sampling`: "area" or "solid-angle".
+    light_sampling: &'static str,
+    /// `--light-selection`: "power" or "bvh".
+    light_selection: &'static str,
     width: u32,
     height: u32,
     /// Samples per pixel rendered (whole passes).
@@ -315,6 +319,10 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         max_depth,
         seed: a.seed,
         threads,
+        light: lumis_integrators::LightOptions {
+            sampling: a.light_sampling,
+            selection: a.light_selection,
+        },
     };
     let (budget, budget_name, budget_value) = budget_of(a, &scene);
 
@@ -363,6 +371,8 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         };
         let stats = Stats {
             integrator: integrator.name(),
+            light_sampling: a.light_sampling.name(),
+            light_selection: a.light_selection.name(),
             width,
             height,
             spp: result.spp,

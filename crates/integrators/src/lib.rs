@@ -26,6 +26,7 @@ mod render;
 mod settings;
 mod stats;
 
+pub use lumis_lights::{LightOptions, LightSampling, LightSelection};
 pub use render::{
     Image, MAX_PIXELS, Progress, RenderError, RenderResult, Renderer, TILE_SIZE, render,
 };

@@ -33,7 +33,7 @@ use lumis_materials::Bsdf;
 use lumis_sampling::Pcg32;
 use lumis_sampling::frame::Frame;
 use lumis_sampling::mis::power_heuristic;
-use lumis_scene::Scene;
+use lumis_scene::{LightOptions, Scene, ShadingPoint};
 
 #[cfg(feature = "bias-injection")]
 use crate::settings::Bias;
@@ -46,6 +46,8 @@ pub(crate) struct PathParams {
     pub kind: IntegratorKind,
     /// Maximum number of segments, already capped by `SAFETY_DEPTH_CAP`.
     pub max_depth: u32,
+    /// Light sampling and selection (`--light-sampling`, `--light-selection`).
+    pub light: LightOptions,
     #[cfg(feature = "bias-injection")]
     pub bias: Bias,
     /// Profiling only: trace every ray twice, so that the time difference is
@@ -125,6 +127,8 @@ pub(crate) fn radiance(
     // no other strategy could have produced it), else with solid-angle density `prev_pdf`.
     let mut prev_delta = true;
     let mut prev_pdf = 0.0f32;
+    // The vertex the current ray left (for the light density of an emitter hit).
+    let mut prev_sp = ShadingPoint::at(ray.origin);
     let mut segment = 1u32;
 
     if params.max_depth == 0 {
@@ -159,7 +163,7 @@ pub(crate) fn radiance(
                     if prev_delta || params.bias_is(BiasKind::MisUnweightedHit) {
                         1.0
                     } else {
-                        emitter_hit_weight(scene, si.prim, hit.t, wo.dot(ng).abs(), prev_pdf)
+                        emitter_hit_weight(scene, params, &prev_sp, si.prim, si.p, prev_pdf)
                     }
                 }
             };
@@ -195,10 +199,17 @@ pub(crate) fn radiance(
         // --- Next event estimation: one light sample (segment + 1 ≤ D holds here).
         let u_light = rng.next_2d();
         let u_point = rng.next_2d();
+        let sp = ShadingPoint {
+            p: si.p,
+            p_error: si.p_error,
+            n: ng_f,
+            ns,
+            cos_warp: !bsdf.is_delta(),
+        };
         if use_light_sampling && !bsdf.is_delta() {
             l += beta
                 * sample_light(
-                    scene, params, &si, ng_f, &bsdf, &frame, wo_local, u_light, u_point, counts,
+                    scene, params, &si, &sp, &bsdf, &frame, wo_local, u_light, u_point, counts,
                 );
         }
 
@@ -226,6 +237,7 @@ pub(crate) fn radiance(
         }
         prev_delta = bs.is_delta;
         prev_pdf = bs.pdf;
+        prev_sp = sp;
 
         // --- Russian roulette (survival q = min(1, max(β·η_scale)), β /= q).
         let u_rr = rng.next_f32();
@@ -248,40 +260,47 @@ pub(crate) fn radiance(
 }
 
 /// MIS weight of emission reached by a BSDF-sampled ray of solid-angle density
-/// `bsdf_pdf`, on triangle `prim` at distance `dist` with |cosθ_y| = `abs_cos_y`.
+/// `bsdf_pdf` from the vertex `sp`, on triangle `prim` at `p_hit`.
 ///
-/// The light strategy's density for the same point, converted to solid angle,
-/// is p_A · d² / |cosθ_y| (from dω = |cosθ_y| dA / d²).
+/// The light strategy's density for the same point and direction is
+/// [`lumis_lights::LightSampler::pdf_triangle_hit`], the density `sample_light`
+/// uses, under the same light options.
 #[inline]
-fn emitter_hit_weight(scene: &Scene, prim: u32, dist: f32, abs_cos_y: f32, bsdf_pdf: f32) -> f32 {
-    let pdf_area = scene.lights.pdf_area(prim);
-    if !(pdf_area > 0.0) {
+fn emitter_hit_weight(
+    scene: &Scene,
+    params: &PathParams,
+    sp: &ShadingPoint,
+    prim: u32,
+    p_hit: Vec3,
+    bsdf_pdf: f32,
+) -> f32 {
+    if scene.lights.light_of_prim(prim).is_none() {
         // Light sampling can never produce this point (zero power): the BSDF
         // strategy is the only one, weight 1.
         return 1.0;
     }
-    if !(abs_cos_y > 0.0) {
-        // Exactly grazing: a set of measure zero; the light density is infinite there.
-        return 0.0;
-    }
-    let light_pdf = pdf_area * (dist * dist) / abs_cos_y;
-    if !light_pdf.is_finite() {
-        return 0.0;
+    let light_pdf = scene
+        .lights
+        .pdf_triangle_hit(params.light, &scene.mesh, sp, prim, p_hit);
+    if !(light_pdf > 0.0) || !light_pdf.is_finite() {
+        // Exactly grazing (a set of measure zero; infinite density) or a
+        // point the light sampler cannot produce from here.
+        return if light_pdf == 0.0 { 1.0 } else { 0.0 };
     }
     power_heuristic(1, bsdf_pdf, 1, light_pdf)
 }
 
 /// One light sample from the vertex `si` (NEE and MIS): the contribution
-/// L_e · f · |cosθ_x| · |cosθ_y| / (d² · p_A) · w, to be multiplied by the
-/// throughput. `w` = 1 for NEE and the power heuristic against the BSDF
-/// density for MIS.
+/// L_e · f · |cosθ_x| / p_ω · w, to be multiplied by the throughput, with p_ω
+/// the light sample's solid-angle density. `w` = 1 for NEE and the power
+/// heuristic against the BSDF density for MIS.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn sample_light(
     scene: &Scene,
     params: &PathParams,
     si: &lumis_geometry::SurfaceInteraction,
-    ng_f: Vec3,
+    sp: &ShadingPoint,
     bsdf: &Bsdf,
     frame: &Frame,
     wo_local: Vec3,
@@ -289,63 +308,55 @@ fn sample_light(
     u_point: glam::Vec2,
     counts: &mut RayCounts,
 ) -> Vec3 {
-    let Some(ls) = scene.lights.sample(&scene.mesh, u_light, u_point) else {
-        return Vec3::ZERO; // no emitter in the scene
+    let Some(ls) = scene.sample_light(params.light, sp, u_light, u_point) else {
+        return Vec3::ZERO; // no light, or a sample that carries none
     };
-    if !(ls.pdf_area > 0.0) {
+    if !(ls.pdf > 0.0) {
         return Vec3::ZERO;
     }
-    let d = ls.p - si.p;
-    let dist_sq = d.length_squared();
-    if !(dist_sq > 0.0) || !dist_sq.is_finite() {
-        return Vec3::ZERO;
-    }
-    let wi = d / dist_sq.sqrt();
+    let wi = ls.wi;
     let wi_local = frame.to_local(wi);
     // The light point must be on the side the vertex faces (wo's side: every
     // non-delta model only reflects), and on the same side of ng and ns.
-    if !(wi_local.z * wo_local.z > 0.0) || !(wi.dot(ng_f) * wi_local.z > 0.0) {
-        return Vec3::ZERO;
-    }
-    let abs_cos_y = wi.dot(ls.n).abs(); // two-sided emitter
-    if !(abs_cos_y > 0.0) {
+    if !(wi_local.z * wo_local.z > 0.0) || !(wi.dot(sp.n) * wi_local.z > 0.0) {
         return Vec3::ZERO;
     }
     let f = bsdf.eval(wo_local, wi_local) * wi_local.z.abs();
     if !(f.max_element() > 0.0) {
         return Vec3::ZERO;
     }
-    let le = scene.emission_of(ls.prim);
+    let le = ls.radiance;
     if !(le.max_element() > 0.0) {
         return Vec3::ZERO;
     }
-    // G / p_A = |cosθ_y| / (d² p_A); |cosθ_x| is inside f.
-    let pdf_area = if params.bias_is(BiasKind::NeeNoPdf) {
-        1.0
+    // 1 / p_ω (the light's |cosθ_y| / d² is inside p_ω; |cosθ_x| is inside f).
+    let pdf = if params.bias_is(BiasKind::NeeNoPdf) {
+        // The seed's bug variant: forget the area density, keep the geometry term.
+        ls.pdf / scene.lights.pdf_area(ls.prim).max(f32::MIN_POSITIVE)
     } else {
-        ls.pdf_area
+        ls.pdf
     };
-    let g_over_pdf = abs_cos_y / dist_sq / pdf_area;
-    if !g_over_pdf.is_finite() {
+    let inv_pdf = 1.0 / pdf;
+    if !inv_pdf.is_finite() {
         return Vec3::ZERO;
     }
     let weight = match params.kind {
-        IntegratorKind::Mis => {
-            let light_pdf = ls.pdf_area * dist_sq / abs_cos_y;
-            if !light_pdf.is_finite() {
-                return Vec3::ZERO;
-            }
-            power_heuristic(1, light_pdf, 1, bsdf.pdf(wo_local, wi_local))
+        IntegratorKind::Mis if !ls.is_delta => {
+            power_heuristic(1, ls.pdf, 1, bsdf.pdf(wo_local, wi_local))
         }
         _ => 1.0,
     };
     if !(weight > 0.0) {
         return Vec3::ZERO;
     }
-    let shadow = spawn_ray_to(si.p, si.p_error, si.ng, ls.p, ls.p_error, ls.n);
+    let shadow = if ls.dist.is_finite() {
+        spawn_ray_to(si.p, si.p_error, si.ng, ls.p, ls.p_error, ls.n)
+    } else {
+        spawn_ray(si.p, si.p_error, si.ng, wi)
+    };
     counts.shadow += 1;
     if occluded(scene, params, &shadow) {
         return Vec3::ZERO;
     }
-    le * f * (g_over_pdf * weight)
+    le * f * (inv_pdf * weight)
 }

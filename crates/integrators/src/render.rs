@@ -219,6 +219,7 @@ impl<'s> Renderer<'s> {
             params: PathParams {
                 kind: settings.integrator,
                 max_depth: settings.max_depth.min(SAFETY_DEPTH_CAP),
+                light: settings.light,
                 #[cfg(feature = "bias-injection")]
                 bias: Bias::None,
                 #[cfg(feature = "bias-injection")]

@@ -4,6 +4,8 @@ use std::fmt;
 use std::str::FromStr;
 use std::time::Duration;
 
+pub use lumis_lights::LightOptions;
+
 /// `max_depth` value meaning "no limit": paths end by Russian roulette only
 /// (and by [`SAFETY_DEPTH_CAP`]).
 pub const UNBOUNDED_DEPTH: u32 = u32::MAX;
@@ -99,6 +101,9 @@ pub struct RenderSettings {
     /// Worker threads of the renderer's own pool; 0 = all cores. The image
     /// does not depend on it (bit for bit).
     pub threads: usize,
+    /// Light sampling and selection (`--light-sampling`, `--light-selection`);
+    /// [`LightOptions::SEED`] is the seed's method.
+    pub light: LightOptions,
 }
 
 impl Default for RenderSettings {
@@ -111,6 +116,7 @@ impl Default for RenderSettings {
             max_depth: 8,
             seed: 0,
             threads: 0,
+            light: LightOptions::default(),
         }
     }
 }

@@ -45,14 +45,15 @@ use lumis_materials::{Bsdf, Material, Rgb};
 
 pub mod camera;
 mod gltf_loader;
-pub mod lights;
 pub mod manifest;
 mod obj_loader;
 mod parts;
 pub mod texture;
 
 pub use camera::Camera;
-pub use lights::{LightSample, LightSampler};
+/// The light crate, re-exported: `lumis_scene::lights::…` keeps working.
+pub use lumis_lights as lights;
+pub use lumis_lights::{LightOptions, LightSample, LightSampler, ShadingPoint};
 pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
 pub use texture::{Texture, Wrap};
 
@@ -214,6 +215,23 @@ impl Scene {
     #[inline]
     pub fn emission_of(&self, prim: u32) -> Rgb {
         self.material_of(prim).emission
+    }
+
+    /// [`LightSampler::sample`] with the radiance of triangle lights filled
+    /// in (the scene owns materials and emissive textures).
+    #[inline]
+    pub fn sample_light(
+        &self,
+        opts: LightOptions,
+        sp: &ShadingPoint,
+        u_sel: glam::Vec2,
+        u_pt: glam::Vec2,
+    ) -> Option<LightSample> {
+        let mut ls = self.lights.sample(opts, &self.mesh, sp, u_sel, u_pt)?;
+        if ls.prim != u32::MAX {
+            ls.radiance = self.emission_of(ls.prim);
+        }
+        Some(ls)
     }
 
     /// Axis-aligned bounds of the scene.

@@ -398,7 +398,7 @@ fn check_scene(s: &Scene) -> Result<(), String> {
     }
     for k in 0..8 {
         let u = Vec2::new(k as f32 / 8.0 + 0.01, 0.37 + 0.07 * k as f32);
-        if let Some(ls) = s.lights.sample(&s.mesh, u, Vec2::new(u.y, u.x))
+        if let Some(ls) = s.lights.sample_area(&s.mesh, u, Vec2::new(u.y, u.x))
             && !(ls.p.is_finite()
                 && ls.n.is_finite()
                 && ls.pdf_area.is_finite()

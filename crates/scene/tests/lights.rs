@@ -87,7 +87,7 @@ fn histogram(s: &Scene, n: usize, seed: u64) -> Vec<f64> {
     for _ in 0..n {
         let ls = s
             .lights
-            .sample(&s.mesh, rng.next_2d(), rng.next_2d())
+            .sample_area(&s.mesh, rng.next_2d(), rng.next_2d())
             .expect("scene has emitters");
         counts[ls.prim as usize] += 1.0;
         assert_eq!(ls.pdf_area, s.lights.pdf_area(ls.prim));
@@ -161,7 +161,7 @@ fn zero_power_triangles_never_selected() {
     for u in [0.0, 0.999_999_94] {
         let ls = s
             .lights
-            .sample(&s.mesh, Vec2::splat(u), Vec2::splat(u))
+            .sample_area(&s.mesh, Vec2::splat(u), Vec2::splat(u))
             .unwrap();
         assert!(power(&s, ls.prim) > 0.0);
     }
@@ -200,7 +200,7 @@ fn no_emitter_no_sample() {
     assert_eq!(s.lights.total_power(), 0.0);
     assert!(
         s.lights
-            .sample(&s.mesh, Vec2::splat(0.5), Vec2::splat(0.5))
+            .sample_area(&s.mesh, Vec2::splat(0.5), Vec2::splat(0.5))
             .is_none()
     );
     assert_eq!(s.lights.pdf_area(0), 0.0);

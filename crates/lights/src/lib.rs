@@ -1,0 +1,443 @@
+//! Lights for lumis: the kinds of light ([`Light`]), their selection
+//! ([`LightSampler`]: the seed's power alias tables or a light BVH) and the
+//! sampling of a light from a shading point, each beside its density.
+//!
+//! Layering: `lumis-sampling` ← `lumis-geometry`, `lumis-materials` ←
+//! **`lumis-lights`** ← `lumis-scene` ← `lumis-integrators`.
+//!
+//! # Densities
+//! [`LightSampler::sample`] returns a [`LightSample`] whose `pdf` is the
+//! **solid-angle** density of `wi` at the shading point, selection
+//! probability included (for delta lights: the selection probability alone).
+//! [`LightSampler::pdf_triangle_hit`] gives the same density for a point that
+//! a BSDF-sampled ray hit, so MIS weights both strategies with exactly the
+//! densities they use. Every call takes the [`LightOptions`] of the render.
+//!
+//! # Emission
+//! Triangle radiance is the scene's business (materials, emissive
+//! textures): `sample` leaves `radiance` at zero for triangles and
+//! `lumis-scene` fills it.
+
+#![warn(clippy::all)]
+
+use glam::{Vec2, Vec3};
+use lumis_geometry::TriangleMesh;
+use lumis_materials::{Material, Rgb};
+use lumis_sampling::triangle::sample_triangle;
+
+pub mod environment;
+pub mod options;
+pub mod power;
+pub mod punctual;
+
+pub use environment::Environment;
+pub use options::{LightOptions, LightSampling, LightSelection, ParseLightOptionError};
+pub use power::PowerSelector;
+pub use punctual::{DirectionalLight, PointLight, SpotLight};
+
+/// Rec. 709 luminance of a linear RGB colour.
+#[inline]
+pub fn luminance(c: Rgb) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// Radiant power Φ = π · A · 2 · lum(L_e) of a two-sided emitting triangle of
+/// area `area` and radiance `le`, in f64. Negative or non-finite results are 0.
+#[inline]
+pub fn triangle_power(area: f32, le: Rgb) -> f64 {
+    let phi = std::f64::consts::PI * area as f64 * 2.0 * luminance(le) as f64;
+    if phi.is_finite() && phi > 0.0 {
+        phi
+    } else {
+        0.0
+    }
+}
+
+/// One light: plain data, matched in hot paths.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Light {
+    /// An emissive triangle of the mesh (its radiance is its material's emission).
+    Triangle {
+        /// Triangle index in the mesh.
+        prim: u32,
+    },
+    /// Point light (see [`punctual`]).
+    Point(PointLight),
+    /// Spot light (see [`punctual`]).
+    Spot(SpotLight),
+    /// Directional light (see [`punctual`]).
+    Directional(DirectionalLight),
+    /// The environment (at most one; see [`environment`]).
+    Environment(Environment),
+}
+
+impl Light {
+    /// Dirac-delta light: only light sampling can reach it.
+    #[inline]
+    pub fn is_delta(&self) -> bool {
+        matches!(
+            self,
+            Light::Point(_) | Light::Spot(_) | Light::Directional(_)
+        )
+    }
+
+    /// At infinite distance (directional, environment).
+    #[inline]
+    pub fn is_infinite(&self) -> bool {
+        matches!(self, Light::Directional(_) | Light::Environment(_))
+    }
+}
+
+/// The point a light is sampled from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadingPoint {
+    /// Position, world space.
+    pub p: Vec3,
+    /// Conservative absolute error bound of `p`.
+    pub p_error: Vec3,
+    /// Unit geometric normal, or `Vec3::ZERO` for "no surface".
+    pub n: Vec3,
+    /// Unit shading normal (any side), or `Vec3::ZERO`.
+    pub ns: Vec3,
+    /// The receiver is not a delta surface: the cosine warp may be used.
+    pub cos_warp: bool,
+}
+
+impl ShadingPoint {
+    /// A point with no surface (no normal, no cosine warp).
+    pub fn at(p: Vec3) -> ShadingPoint {
+        ShadingPoint {
+            p,
+            p_error: Vec3::ZERO,
+            n: Vec3::ZERO,
+            ns: Vec3::ZERO,
+            cos_warp: false,
+        }
+    }
+}
+
+/// A light sample seen from a [`ShadingPoint`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSample {
+    /// Unit direction from the shading point towards the light.
+    pub wi: Vec3,
+    /// Distance to the light point; `f32::INFINITY` for directional/environment.
+    pub dist: f32,
+    /// Point on the light (triangle), or the punctual light's position.
+    pub p: Vec3,
+    /// Conservative absolute error bound of `p`.
+    pub p_error: Vec3,
+    /// Unit geometric normal of the light point (two-sided triangles); ZERO for punctual.
+    pub n: Vec3,
+    /// Emitted radiance towards the shading point (triangles: filled by the
+    /// scene; punctual: the incident term I/d²; environment: its radiance).
+    pub radiance: Rgb,
+    /// Solid-angle density of `wi`, selection included; for delta lights the
+    /// selection probability.
+    pub pdf: f32,
+    /// Delta light: no MIS weight, BSDF sampling never hits it.
+    pub is_delta: bool,
+    /// Index into [`LightSampler::lights`].
+    pub light: u32,
+    /// The emissive triangle, or `u32::MAX`.
+    pub prim: u32,
+}
+
+/// A point sampled uniformly by area on a triangle chosen by power: the
+/// seed's light sample, kept for the tests and tools that use it directly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AreaSample {
+    /// Point on the light, world space.
+    pub p: Vec3,
+    /// Conservative absolute error bound of `p` (for robust ray spawning).
+    pub p_error: Vec3,
+    /// Unit geometric normal of the triangle (emission is two-sided).
+    pub n: Vec3,
+    /// The emitting triangle; its radiance is the emission of its material.
+    pub prim: u32,
+    /// Density of `p` with respect to area, p_obj · p_tri / A.
+    pub pdf_area: f32,
+}
+
+/// Light selection and sampling over all lights of a scene.
+#[derive(Clone, Debug, Default)]
+pub struct LightSampler {
+    lights: Vec<Light>,
+    /// Φ per light (W).
+    power: Vec<f64>,
+    /// Per light: unit geometric normal of a triangle light (ZERO otherwise).
+    normal: Vec<Vec3>,
+    /// Per light: area density p_obj · p_tri / A of power selection + area
+    /// sampling (0 for non-triangles).
+    pdf_area: Vec<f32>,
+    /// Per triangle of the mesh: its light index, `u32::MAX` for non-emitters.
+    light_of_prim: Vec<u32>,
+    power_sel: PowerSelector,
+    num_emissive_triangles: usize,
+}
+
+impl LightSampler {
+    /// An empty sampler: `sample` returns `None`, every pdf is 0.
+    pub fn empty() -> LightSampler {
+        LightSampler::default()
+    }
+
+    /// Build the light list and selection structures from the emission of
+    /// each triangle's material. Triangles whose material index is out of
+    /// range count as non-emitting; those with Φ = 0 (zero area, black) are
+    /// not lights.
+    pub fn build(mesh: &TriangleMesh, materials: &[Material]) -> LightSampler {
+        let n = mesh.triangles.len();
+        let mut s = LightSampler {
+            light_of_prim: vec![u32::MAX; n],
+            ..LightSampler::default()
+        };
+        let mut keys = Vec::new();
+        for prim in 0..n {
+            let Some(m) = materials.get(mesh.material[prim] as usize) else {
+                continue;
+            };
+            if m.emission == Vec3::ZERO {
+                continue;
+            }
+            let phi = triangle_power(mesh.area(prim as u32), m.emission);
+            if phi <= 0.0 {
+                continue;
+            }
+            let object = mesh.object.get(prim).copied().unwrap_or(0);
+            s.light_of_prim[prim] = s.lights.len() as u32;
+            s.lights.push(Light::Triangle { prim: prim as u32 });
+            s.power.push(phi);
+            s.normal.push(mesh.point_on(prim as u32, Vec3::X).2);
+            keys.push((object as u64, phi));
+        }
+        s.power_sel = PowerSelector::build(&keys);
+        s.pdf_area = vec![0.0; s.lights.len()];
+        for (i, l) in s.lights.iter().enumerate() {
+            if let Light::Triangle { prim } = *l {
+                let pmf = s.power_sel.pmf(i as u32);
+                if pmf > 0.0 {
+                    let pdf = pmf / mesh.area(prim) as f64;
+                    s.pdf_area[i] = if pdf.is_finite() { pdf as f32 } else { 0.0 };
+                    s.num_emissive_triangles += 1;
+                }
+            }
+        }
+        s
+    }
+
+    /// The lights, indexed by [`LightSample::light`].
+    #[inline]
+    pub fn lights(&self) -> &[Light] {
+        &self.lights
+    }
+
+    /// Radiant power Φ of light `i` (W), 0 out of range.
+    #[inline]
+    pub fn power(&self, i: usize) -> f64 {
+        self.power.get(i).copied().unwrap_or(0.0)
+    }
+
+    /// The light index of triangle `prim`, `None` if it does not emit (Φ = 0).
+    #[inline]
+    pub fn light_of_prim(&self, prim: u32) -> Option<u32> {
+        match self.light_of_prim.get(prim as usize) {
+            Some(&l) if l != u32::MAX => Some(l),
+            _ => None,
+        }
+    }
+
+    /// The environment light, if any.
+    #[inline]
+    pub fn environment(&self) -> Option<&Environment> {
+        self.lights.iter().find_map(|l| match l {
+            Light::Environment(e) => Some(e),
+            _ => None,
+        })
+    }
+
+    /// Probability that light `light` is selected from `sp` under `opts`.
+    #[inline]
+    pub fn pmf(&self, _opts: LightOptions, _sp: &ShadingPoint, light: u32) -> f32 {
+        self.power_sel.pmf(light) as f32
+    }
+
+    /// Sample a light from `sp`: `u_sel` selects the light, `u_pt` the point
+    /// on it. `None` when there is no light, or the sample carries no light
+    /// (zero density, degenerate geometry). The returned `pdf` equals
+    /// [`LightSampler::pdf_triangle_hit`] for the same point (to rounding).
+    #[inline]
+    pub fn sample(
+        &self,
+        opts: LightOptions,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        u_sel: Vec2,
+        u_pt: Vec2,
+    ) -> Option<LightSample> {
+        let light = self.power_sel.sample(u_sel)?;
+        match self.lights.get(light as usize)? {
+            &Light::Triangle { prim } => self.sample_triangle(opts, mesh, sp, light, prim, u_pt),
+            // Filled by issue 14 (envpunct).
+            _ => None,
+        }
+    }
+
+    /// Point sampling on triangle light `light` = `prim`.
+    #[inline]
+    fn sample_triangle(
+        &self,
+        _opts: LightOptions,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        light: u32,
+        prim: u32,
+        u_pt: Vec2,
+    ) -> Option<LightSample> {
+        if prim as usize >= mesh.triangles.len() {
+            return None;
+        }
+        let pdf_area = *self.pdf_area.get(light as usize)?;
+        if !(pdf_area > 0.0) {
+            return None;
+        }
+        let n = self.normal[light as usize];
+        let [p0, p1, p2] = mesh.vertices(prim);
+        let (_, bary) = sample_triangle(p0, p1, p2, u_pt);
+        let (p, p_error) = mesh.point_and_error(prim, bary);
+        let d = p - sp.p;
+        let dist_sq = d.length_squared();
+        if !(dist_sq > 0.0) || !dist_sq.is_finite() {
+            return None;
+        }
+        let dist = dist_sq.sqrt();
+        let wi = d / dist;
+        let abs_cos_y = wi.dot(n).abs(); // two-sided emitter
+        // p_ω = p_A · d² / |cos θ_y| (dω = |cos θ_y| dA / d²).
+        let pdf = pdf_area * dist_sq / abs_cos_y;
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(LightSample {
+            wi,
+            dist,
+            p,
+            p_error,
+            n,
+            radiance: Vec3::ZERO,
+            pdf,
+            is_delta: false,
+            light,
+            prim,
+        })
+    }
+
+    /// Solid-angle density with which [`LightSampler::sample`] would have
+    /// produced the point `p_hit` on triangle `prim` from `sp` (0 if `prim`
+    /// is no light or the geometry is degenerate).
+    #[inline]
+    pub fn pdf_triangle_hit(
+        &self,
+        _opts: LightOptions,
+        _mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        prim: u32,
+        p_hit: Vec3,
+    ) -> f32 {
+        let Some(light) = self.light_of_prim(prim) else {
+            return 0.0;
+        };
+        let pdf_area = self.pdf_area[light as usize];
+        if !(pdf_area > 0.0) {
+            return 0.0;
+        }
+        let d = p_hit - sp.p;
+        let dist_sq = d.length_squared();
+        let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
+        // Exactly grazing gives +∞ (a set of measure zero), left to the caller.
+        let pdf = pdf_area * dist_sq / abs_cos_y;
+        if pdf.is_nan() { 0.0 } else { pdf }
+    }
+
+    /// Solid-angle density of the environment for direction `wi` from `sp`,
+    /// selection included (0 without environment).
+    #[inline]
+    pub fn pdf_environment(&self, _opts: LightOptions, _sp: &ShadingPoint, _wi: Vec3) -> f32 {
+        0.0 // filled by issue 14 (envpunct)
+    }
+
+    /// The seed's sample: a triangle by power (`u_light.x` the object,
+    /// `u_light.y` the triangle), a uniform point on it by `u_point`.
+    /// `pdf_area` equals [`LightSampler::pdf_area`]`(prim)`.
+    #[inline]
+    pub fn sample_area(
+        &self,
+        mesh: &TriangleMesh,
+        u_light: Vec2,
+        u_point: Vec2,
+    ) -> Option<AreaSample> {
+        let light = self.power_sel.sample(u_light)?;
+        let Light::Triangle { prim } = *self.lights.get(light as usize)? else {
+            return None;
+        };
+        if prim as usize >= mesh.triangles.len() {
+            return None;
+        }
+        let pdf_area = self.pdf_area[light as usize];
+        if !(pdf_area > 0.0) {
+            return None;
+        }
+        let [p0, p1, p2] = mesh.vertices(prim);
+        let (_, bary) = sample_triangle(p0, p1, p2, u_point);
+        let (p, p_error) = mesh.point_and_error(prim, bary);
+        Some(AreaSample {
+            p,
+            p_error,
+            n: self.normal[light as usize],
+            prim,
+            pdf_area,
+        })
+    }
+
+    /// Area density with which power selection + area sampling picks a
+    /// point on triangle `prim`: p_obj · p_tri / A, 0 for non-emitters.
+    #[inline]
+    pub fn pdf_area(&self, prim: u32) -> f32 {
+        self.light_of_prim(prim)
+            .map_or(0.0, |l| self.pdf_area[l as usize])
+    }
+
+    /// No light at all.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.power_sel.is_empty()
+    }
+
+    /// Σ Φ over every selectable light (W).
+    pub fn total_power(&self) -> f64 {
+        self.power_sel.total_power()
+    }
+
+    /// Number of emissive objects (with Φ > 0).
+    pub fn num_objects(&self) -> usize {
+        self.power_sel
+            .groups
+            .iter()
+            .filter(|g| matches!(self.lights[g.lights[0] as usize], Light::Triangle { .. }))
+            .count()
+    }
+
+    /// Number of emissive triangles with Φ > 0.
+    pub fn num_emissive_triangles(&self) -> usize {
+        self.num_emissive_triangles
+    }
+
+    /// The emissive objects as (mesh object id, power Φ_obj, triangle count).
+    pub fn objects(&self) -> impl Iterator<Item = (u32, f64, usize)> + '_ {
+        self.power_sel
+            .groups
+            .iter()
+            .filter(|g| matches!(self.lights[g.lights[0] as usize], Light::Triangle { .. }))
+            .map(|g| (g.key as u32, g.power, g.lights.len()))
+    }
+}
