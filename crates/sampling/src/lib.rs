@@ -4,11 +4,12 @@
 //! uniform variates in `[0, 1)` as arguments and returns a sample together
 //! with (or next to) a function giving its probability density, so that it
 //! can be lifted into another renderer unchanged. Its only dependency is
-//! [`glam`] (plus `statrs` behind the `testing` feature).
+//! [`glam`] and `sobol_burley` (plus `statrs` behind the `testing` feature).
 //!
 //! | module | contents |
 //! |---|---|
 //! | [`rng`] | [`Pcg32`], O'Neill's PCG32 with hashed per-sample streams |
+//! | [`sampler`] | [`PixelSampler`]: independent or Owen-scrambled Sobol numbers in a fixed layout |
 //! | [`alias`] | [`AliasTable`]: O(1) discrete sampling (Walker/Vose) |
 //! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
 //! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
@@ -37,6 +38,7 @@ pub mod frame;
 pub mod measure;
 pub mod mis;
 pub mod rng;
+pub mod sampler;
 pub mod triangle;
 pub mod warp;
 
@@ -47,3 +49,4 @@ pub use glam;
 pub use alias::{AliasError, AliasTable};
 pub use frame::Frame;
 pub use rng::Pcg32;
+pub use sampler::{PixelSampler, SamplerKind};

@@ -66,7 +66,7 @@ pub fn u32_to_unit_f32(x: u32) -> f32 {
 /// let x = a.next_f32();
 /// assert!((0.0..1.0).contains(&x));
 /// ```
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Pcg32 {
     state: u64,
     /// Stream selector; always odd.
@@ -200,7 +200,7 @@ impl Pcg32 {
     /// ```
     /// use lumis_sampling::rng::Pcg32;
     /// let mut a = Pcg32::new(3, 4);
-    /// let mut b = a.clone();
+    /// let mut b = a;
     /// for _ in 0..10 { a.next_u32(); }
     /// b.advance(10);
     /// assert_eq!(a, b);

@@ -116,7 +116,7 @@ fn bounded_is_uniform_and_in_range() {
 #[test]
 fn advance_skips_draws() {
     let mut a = Pcg32::new(123, 456);
-    let mut b = a.clone();
+    let mut b = a;
     for _ in 0..1000 {
         a.next_u32();
     }
@@ -125,7 +125,7 @@ fn advance_skips_draws() {
     b.advance(0);
     assert_eq!(a, b);
     // Advancing by 2^64 − 1 steps goes back one step.
-    let mut c = a.clone();
+    let mut c = a;
     let x = a.next_u32();
     c.advance(1);
     c.advance(u64::MAX);

@@ -1,0 +1,288 @@
+//! Per-sample streams of uniform numbers for the path loop: independent
+//! PCG32 numbers, or Owen-scrambled Sobol points (the default).
+//!
+//! A [`PixelSampler`] is a deterministic function of
+//! `(kind, seed, pixel, sample_index)` and of the order of the draws, so an
+//! image does not depend on how pixels are scheduled over threads; the sample
+//! index is the pass number.
+//!
+//! # Dimension layout
+//! Draws are grouped in fixed groups of four dimensions; a group is never
+//! shared by two consumers' 2D pairs (a 2D pair never straddles two groups).
+//!
+//! | group | slots `[0, 1, 2, 3]` |
+//! |---|---|
+//! | 0: camera | pixel jitter 2D, 2 spare |
+//! | per vertex, A: light | light selection 2D, light point 2D |
+//! | per vertex, B: BSDF | BSDF lobe 1D, BSDF direction 2D, roulette 1D |
+//!
+//! The path loop takes a group with [`PixelSampler::next_4d`], which first
+//! skips what is left of the current group (the camera's spare slots).
+//! [`next_1d`](PixelSampler::next_1d) and [`next_2d`](PixelSampler::next_2d)
+//! read the current group slot by slot (`next_2d` on the last slot skips it).
+//! New consumers take their numbers from these slots; a truly new number goes
+//! in a third group C at the end of the vertex.
+//!
+//! # Sobol
+//! Every group is the first four dimensions of the Sobol sequence (Joe–Kuo
+//! direction numbers), Owen-scrambled and index-shuffled by Burley's
+//! hash-based method (Burley 2020, "Practical Hash-based Owen Scrambling",
+//! JCGT 9(4); the `sobol_burley` crate), with a seed hashed from
+//! `(seed, pixel, group)`: Burley's *padding*, as in Cycles. Within a group the
+//! four numbers are jointly stratified; different groups and different pixels
+//! are independent randomisations. Dimensions 0 and 1 form a (0,2)-sequence,
+//! so the first 2^k samples of a pixel fall exactly one in each elementary
+//! interval of area 2^-k; the slots are mapped onto Sobol dimensions so that
+//! the pair that matters most in each group gets them:
+//!
+//! | group | slot → Sobol dimension |
+//! |---|---|
+//! | camera | jitter → (0, 1), spare → 2, 3 |
+//! | A | selection → (2, 3), light point → (0, 1) |
+//! | B | lobe → 2, direction → (0, 1), roulette → 3 |
+//!
+//! Every 1D projection is a (0,1)-sequence. The pair (2, 3) has t-value ≤ 2
+//! for the first 2^16 points (intervals of area 2^(2−k) hold exactly 4 points).
+//! Owen scrambling makes every point uniform on [0,1)^4, so any prefix — any
+//! spp, power of two or not — gives an unbiased estimate.
+//!
+//! `sobol_burley` supports 2^16 samples per sequence: sample index `i` uses
+//! point `i mod 2^16` of a sequence whose scramble seed also hashes
+//! `i / 2^16` (each block of 2^16 passes is a fresh randomisation). Groups
+//! past [`SOBOL_GROUPS`] (a path of more than 127 vertices) fall back to
+//! hashed independent numbers.
+//!
+//! # Independent
+//! One [`Pcg32::for_sample`] stream per `(seed, pixel, sample_index)`, drawn
+//! in order; skipping the rest of a group draws nothing, so the camera's
+//! two spare slots cost no numbers and the stream is exactly the one lumis
+//! drew before samplers existed (camera 2, then per vertex 4 + 4).
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::Vec2;
+
+use crate::rng::{Pcg32, mix64};
+
+/// Groups of four dimensions served from the Sobol sequence; later groups
+/// are hashed independent numbers (the crate's 1024 dimensions / 4).
+pub const SOBOL_GROUPS: u32 = sobol_burley::NUM_DIMENSION_SETS_4D;
+
+/// Number of samples in one scrambled Sobol sequence (`sobol_burley`'s limit).
+const SOBOL_LEN: u64 = 1 << 16;
+
+/// Which numbers a [`PixelSampler`] hands out.
+///
+/// ```
+/// use lumis_sampling::sampler::SamplerKind;
+/// let k: SamplerKind = "Independent".parse().unwrap();
+/// assert_eq!(k.to_string(), "independent");
+/// assert_eq!(SamplerKind::default(), SamplerKind::Sobol);
+/// assert!("halton".parse::<SamplerKind>().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum SamplerKind {
+    /// Independent PCG32 numbers (one stream per pixel and sample).
+    Independent,
+    /// Owen-scrambled Sobol points (Burley 2020), padded per 4D group.
+    #[default]
+    Sobol,
+}
+
+impl SamplerKind {
+    /// Both kinds, in the order independent, sobol.
+    pub const ALL: [SamplerKind; 2] = [SamplerKind::Independent, SamplerKind::Sobol];
+
+    /// Lower-case name, as accepted by [`FromStr`] and printed by [`fmt::Display`].
+    pub const fn name(self) -> &'static str {
+        match self {
+            SamplerKind::Independent => "independent",
+            SamplerKind::Sobol => "sobol",
+        }
+    }
+}
+
+impl fmt::Display for SamplerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A sampler name that is not `independent` or `sobol`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseSamplerError(pub String);
+
+impl fmt::Display for ParseSamplerError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "unknown sampler {:?} (expected \"sobol\" or \"independent\")",
+            self.0
+        )
+    }
+}
+
+impl std::error::Error for ParseSamplerError {}
+
+impl FromStr for SamplerKind {
+    type Err = ParseSamplerError;
+
+    /// Case-insensitive, surrounding white space ignored.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let t = s.trim();
+        SamplerKind::ALL
+            .into_iter()
+            .find(|k| t.eq_ignore_ascii_case(k.name()))
+            .ok_or_else(|| ParseSamplerError(s.to_owned()))
+    }
+}
+
+/// The uniform numbers of one sample of one pixel, in the documented layout
+/// (module docs). Plain data (`Copy`), no allocation.
+///
+/// ```
+/// use lumis_sampling::sampler::{PixelSampler, SamplerKind};
+/// let mut s = PixelSampler::new(SamplerKind::Sobol, 0, 17, 3);
+/// let jitter = s.next_2d();          // camera group
+/// let [sel_x, sel_y, pt_x, pt_y] = s.next_4d(); // group A of the first vertex
+/// assert!((0.0..1.0).contains(&jitter.x) && (0.0..1.0).contains(&pt_y));
+/// # let _ = (sel_x, sel_y, pt_x);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelSampler {
+    kind: SamplerKind,
+    /// Sobol: point index within the current 2^16-sequence.
+    index: u32,
+    /// Sobol: hash of (seed, pixel, sample_index / 2^16), keys every scramble.
+    key: u64,
+    /// Next dimension (group = dim / 4, slot = dim % 4).
+    dim: u32,
+    /// Sobol: the current group's values in slot order (valid when dim % 4 != 0).
+    group: [f32; 4],
+    /// Independent: the stream. Sobol: unused.
+    rng: Pcg32,
+}
+
+/// Which Sobol dimension (of the 4D set) each slot reads, per group kind.
+const SLOTS_CAMERA: [usize; 4] = [0, 1, 2, 3];
+const SLOTS_LIGHT: [usize; 4] = [2, 3, 0, 1];
+const SLOTS_BSDF: [usize; 4] = [2, 0, 1, 3];
+
+impl PixelSampler {
+    /// The sampler of sample `sample_index` (the pass number) of `pixel`.
+    #[inline]
+    #[must_use]
+    pub fn new(kind: SamplerKind, seed: u64, pixel: u64, sample_index: u64) -> Self {
+        match kind {
+            SamplerKind::Independent => Self {
+                kind,
+                index: 0,
+                key: 0,
+                dim: 0,
+                group: [0.0; 4],
+                rng: Pcg32::for_sample(seed, pixel, sample_index),
+            },
+            SamplerKind::Sobol => {
+                const K0: u64 = 0x2545_f491_4f6c_dd1d;
+                const K1: u64 = 0x9e37_79b9_7f4a_7c15;
+                const K2: u64 = 0xd6e8_feb8_6659_fd93;
+                let h = mix64(seed ^ K0);
+                let h = mix64(h ^ pixel.wrapping_add(K1));
+                let key = mix64(h ^ (sample_index / SOBOL_LEN).wrapping_add(K2));
+                Self {
+                    kind,
+                    index: (sample_index % SOBOL_LEN) as u32,
+                    key,
+                    dim: 0,
+                    group: [0.0; 4],
+                    rng: Pcg32::default(),
+                }
+            }
+        }
+    }
+
+    /// The sampler kind.
+    #[inline]
+    pub fn kind(&self) -> SamplerKind {
+        self.kind
+    }
+
+    /// Computes the Sobol group `g` into `self.group` (slot order). The
+    /// crate's values are k·2^-23, exact in f32 and below 1.
+    #[inline]
+    fn fill_group(&mut self, g: u32) {
+        let gseed = mix64(self.key ^ u64::from(g).wrapping_mul(0xa076_1d64_78bd_642f));
+        if g < SOBOL_GROUPS {
+            // Padding (Burley 2020 §5): always the first four Sobol
+            // dimensions, an independent scramble and shuffle per group.
+            let p = sobol_burley::sample_4d(self.index, 0, (gseed >> 32) as u32);
+            let slots = match g {
+                0 => SLOTS_CAMERA,
+                _ if g % 2 == 1 => SLOTS_LIGHT,
+                _ => SLOTS_BSDF,
+            };
+            self.group = slots.map(|d| p[d]);
+        } else {
+            // Past the sequence's dimensions: hashed independent numbers.
+            let mut r = Pcg32::new(gseed, u64::from(self.index));
+            for v in &mut self.group {
+                *v = r.next_f32();
+            }
+        }
+    }
+
+    /// Next number of the current group, in [0, 1).
+    #[inline]
+    pub fn next_1d(&mut self) -> f32 {
+        match self.kind {
+            SamplerKind::Independent => self.rng.next_f32(),
+            SamplerKind::Sobol => {
+                let slot = self.dim % 4;
+                if slot == 0 {
+                    self.fill_group(self.dim / 4);
+                }
+                self.dim += 1;
+                self.group[slot as usize]
+            }
+        }
+    }
+
+    /// Next pair of the current group, in [0, 1)²; a pair never straddles
+    /// two groups (on a group's last slot it starts the next group).
+    #[inline]
+    pub fn next_2d(&mut self) -> Vec2 {
+        match self.kind {
+            SamplerKind::Independent => self.rng.next_2d(),
+            SamplerKind::Sobol => {
+                if self.dim % 4 == 3 {
+                    self.dim += 1;
+                }
+                let x = self.next_1d();
+                let y = self.next_1d();
+                Vec2::new(x, y)
+            }
+        }
+    }
+
+    /// Skips to the start of the next group (unless at one already) and
+    /// returns its four numbers in slot order (see the layout).
+    #[inline]
+    pub fn next_4d(&mut self) -> [f32; 4] {
+        match self.kind {
+            SamplerKind::Independent => {
+                let a = self.rng.next_f32();
+                let b = self.rng.next_f32();
+                let c = self.rng.next_f32();
+                let d = self.rng.next_f32();
+                [a, b, c, d]
+            }
+            SamplerKind::Sobol => {
+                self.dim = self.dim.next_multiple_of(4);
+                self.fill_group(self.dim / 4);
+                self.dim += 4;
+                self.group
+            }
+        }
+    }
+}
