@@ -298,6 +298,9 @@ pub struct Accel {
     /// `2·extent + 2·max|coordinate|` of the scene bounds, per axis (for the
     /// node-test error bound).
     scene_slack: Vec3A,
+    /// Per mesh triangle, one bit: consult the hit filter for it (see
+    /// [`Accel::set_filter_mask`]). Empty when no triangle needs a filter.
+    filter_bits: Vec<u64>,
     build_time: Duration,
 }
 
@@ -371,8 +374,35 @@ impl Accel {
             tris: leaf,
             prims,
             prim_ng,
+            filter_bits: Vec::new(),
             build_time: start.elapsed(),
         }
+    }
+
+    /// Marks the triangles whose hits must be confirmed by the filter of
+    /// [`Accel::intersect_filtered`] / [`Accel::occluded_filtered`] (e.g.
+    /// alpha-tested ones): `mask[prim]` true means "ask the filter". Missing
+    /// entries (a shorter mask) count as false. An all-false mask frees the
+    /// bits, so opaque scenes pay nothing.
+    pub fn set_filter_mask(&mut self, mask: &[bool]) {
+        self.filter_bits.clear();
+        if !mask.iter().any(|&b| b) {
+            self.filter_bits.shrink_to_fit();
+            return;
+        }
+        self.filter_bits = vec![0; mask.len().div_ceil(64)];
+        for (i, _) in mask.iter().enumerate().filter(|(_, b)| **b) {
+            self.filter_bits[i / 64] |= 1 << (i % 64);
+        }
+    }
+
+    /// True when triangle `prim` is marked for the hit filter.
+    #[inline(always)]
+    pub fn needs_filter(&self, prim: u32) -> bool {
+        let i = prim as usize;
+        self.filter_bits
+            .get(i / 64)
+            .is_some_and(|w| w >> (i % 64) & 1 != 0)
     }
 
     /// Number of BVH primitive slots (≥ number of valid triangles when obvhs
@@ -420,10 +450,56 @@ impl Accel {
             return None;
         }
         let r = PreparedRay::new(ray, self.scene_slack)?;
+        let accept = |_: Hit| true;
         match r.kz {
-            0 => self.closest::<0>(&r),
-            1 => self.closest::<1>(&r),
-            _ => self.closest::<2>(&r),
+            0 => self.closest::<0, false>(&r, &accept),
+            1 => self.closest::<1, false>(&r, &accept),
+            _ => self.closest::<2, false>(&r, &accept),
+        }
+    }
+
+    /// Like [`Accel::intersect`], but a hit on a triangle marked by
+    /// [`Accel::set_filter_mask`] counts only when `filter(hit)` returns
+    /// true (the ray passes through it otherwise, e.g. an alpha cut-out).
+    /// Unmarked triangles never call the filter. The filter may be called
+    /// more than once for one triangle (obvhs splits large triangles over
+    /// several leaves) and for hits farther than the final one, always with
+    /// the same `Hit` for the same ray and triangle: it must be a pure
+    /// function of `(ray, hit)` for the result to be well defined.
+    #[inline]
+    pub fn intersect_filtered(&self, ray: &Ray, filter: &impl Fn(Hit) -> bool) -> Option<Hit> {
+        if self.filter_bits.is_empty() {
+            return self.intersect(ray);
+        }
+        if self.bvh.nodes.is_empty() {
+            return None;
+        }
+        let r = PreparedRay::new(ray, self.scene_slack)?;
+        match r.kz {
+            0 => self.closest::<0, true>(&r, filter),
+            1 => self.closest::<1, true>(&r, filter),
+            _ => self.closest::<2, true>(&r, filter),
+        }
+    }
+
+    /// Like [`Accel::occluded`], with the filter of
+    /// [`Accel::intersect_filtered`]: a marked triangle occludes only when
+    /// `filter(hit)` is true. Stops at the first accepted hit.
+    #[inline]
+    pub fn occluded_filtered(&self, ray: &Ray, filter: &impl Fn(Hit) -> bool) -> bool {
+        if self.filter_bits.is_empty() {
+            return self.occluded(ray);
+        }
+        if self.bvh.nodes.is_empty() {
+            return false;
+        }
+        let Some(r) = PreparedRay::new(ray, self.scene_slack) else {
+            return false;
+        };
+        match r.kz {
+            0 => self.any::<0, true>(&r, filter),
+            1 => self.any::<1, true>(&r, filter),
+            _ => self.any::<2, true>(&r, filter),
         }
     }
 
@@ -437,15 +513,20 @@ impl Accel {
         let Some(r) = PreparedRay::new(ray, self.scene_slack) else {
             return false;
         };
+        let accept = |_: Hit| true;
         match r.kz {
-            0 => self.any::<0>(&r),
-            1 => self.any::<1>(&r),
-            _ => self.any::<2>(&r),
+            0 => self.any::<0, false>(&r, &accept),
+            1 => self.any::<1, false>(&r, &accept),
+            _ => self.any::<2, false>(&r, &accept),
         }
     }
 
     #[inline(always)]
-    fn closest<const KZ: usize>(&self, r: &PreparedRay) -> Option<Hit> {
+    fn closest<const KZ: usize, const FILTER: bool>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> Option<Hit> {
         let mut state = self.bvh.new_traversal(r.dir);
         let mut node;
         let mut t_best = r.t_max;
@@ -459,6 +540,7 @@ impl Accel {
                 let slot = state.primitive_id as usize;
                 if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best)
                     && t < t_best
+                    && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
                 {
                     t_best = t;
                     best = Some((slot, b1, b2));
@@ -474,7 +556,11 @@ impl Accel {
     }
 
     #[inline(always)]
-    fn any<const KZ: usize>(&self, r: &PreparedRay) -> bool {
+    fn any<const KZ: usize, const FILTER: bool>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> bool {
         let mut state = self.bvh.new_traversal(r.dir);
         let mut node;
         let mut hit = false;
@@ -486,8 +572,9 @@ impl Accel {
                 intersect_node(node, r, r.t_max, state.oct_inv4),
                 {
                     let slot = state.primitive_id as usize;
-                    if let Some((t, _, _)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max)
+                    if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max)
                         && t < r.t_max
+                        && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
                     {
                         hit = true;
                         break 'outer;
@@ -496,5 +583,19 @@ impl Accel {
             );
         }
         hit
+    }
+
+    /// The filter's verdict on a leaf hit (true for unmarked triangles).
+    #[inline(always)]
+    fn accept_slot(
+        &self,
+        slot: usize,
+        t: f32,
+        b1: f32,
+        b2: f32,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> bool {
+        let prim = self.prims[slot];
+        !self.needs_filter(prim) || filter(Hit { t, prim, b1, b2 })
     }
 }
