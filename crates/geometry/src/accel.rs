@@ -1,16 +1,18 @@
-//! The ray-tracing acceleration structure: an obvhs compressed wide BVH (CWBVH,
-//! Ylitie et al. 2017) over the mesh's triangles, with our own robust node test
-//! and the watertight ray/triangle test of Woop, Benthin and Wald (2013).
+//! The ray-tracing acceleration structure: a BVH built by obvhs (PLOC, as a
+//! compressed wide BVH, Ylitie et al. 2017), converted to our 8-wide SoA
+//! layout ([`crate::wide`]) and traversed with a SIMD node test chosen at run
+//! time, our own robust (conservative) slab test and the watertight
+//! ray/triangle test of Woop, Benthin and Wald (2013).
 
 use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::spawn::gamma;
-use glam::{UVec2, Vec3, Vec3A, Vec3Swizzles, Vec4};
+use crate::wide::{self, Isa, Node8, NodeRay};
+use glam::{Vec3, Vec3A, Vec3Swizzles};
 use obvhs::BvhBuildParams;
-use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh_from_tris;
-use obvhs::cwbvh::node::{CwBvhNode, extract_byte64};
 use obvhs::triangle::Triangle;
+use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
 /// A ray/triangle hit.
@@ -53,12 +55,13 @@ impl LeafTri {
 
 /// Per-ray constants, computed once per ray (Woop et al. 2013, §3).
 struct PreparedRay {
-    /// Reciprocal direction with each |component| clamped to ≥ 1e-18 (as Embree
-    /// does) so slab distances stay finite; its signs pick the near planes.
-    inv_dir: Vec3A,
-    /// Direction used for the traversal order (signs match `inv_dir`).
-    dir: Vec3A,
-    neg: [bool; 3],
+    /// Node-test constants: the reciprocal direction with each |component|
+    /// clamped to ≥ 1e-18 (as Embree does) so slab distances stay finite, its
+    /// signs picking the near planes, and the slab offsets `o/d ± S` where
+    /// `S = γ(8)·|1/d|·(2·extent + 2·|bounds| + |o|)` (per axis, scene-wide
+    /// `extent` and largest `|coordinate|`) bounds the rounding error of
+    /// every slab distance `(b − o)/d` of every node.
+    node: NodeRay,
     t_max: f32,
     /// Origin coordinates splatted over the three vertex lanes.
     ox: Vec3A,
@@ -70,11 +73,6 @@ struct PreparedRay {
     sz: Vec3A,
     /// The dominant axis of the direction.
     kz: usize,
-    /// `o/d + S` and `o/d − S`, where `S = γ(8)·|1/d|·(2·extent + 2·|bounds| + |o|)`
-    /// (per axis, scene-wide `extent` and largest `|coordinate|`) bounds the
-    /// rounding error of every slab distance `(p + q·e − o)/d` of every node.
-    slab_lo: Vec3A,
-    slab_hi: Vec3A,
 }
 
 impl PreparedRay {
@@ -101,12 +99,25 @@ impl PreparedRay {
         let dz = dir[kz];
         let o_inv = o * inv_dir;
         let slack = NODE_SLACK * inv_dir.abs() * (scene_slack + o.abs());
+        let lo = o_inv + slack;
+        let hi = o_inv - slack;
+        let neg = [inv_dir.x < 0.0, inv_dir.y < 0.0, inv_dir.z < 0.0];
         Some(Self {
-            slab_lo: o_inv + slack,
-            slab_hi: o_inv - slack,
-            inv_dir,
-            dir,
-            neg: [inv_dir.x < 0.0, inv_dir.y < 0.0, inv_dir.z < 0.0],
+            node: NodeRay {
+                inv_dir: inv_dir.to_array(),
+                slab_lo: lo.to_array(),
+                slab_hi: hi.to_array(),
+                near: [
+                    neg[0] as usize * 3,
+                    1 + neg[1] as usize * 3,
+                    2 + neg[2] as usize * 3,
+                ],
+                far: [
+                    (!neg[0]) as usize * 3,
+                    1 + (!neg[1]) as usize * 3,
+                    2 + (!neg[2]) as usize * 3,
+                ],
+            },
             t_max: ray.t_max,
             ox: Vec3A::splat(o.x),
             oy: Vec3A::splat(o.y),
@@ -200,72 +211,10 @@ fn intersect_tri<const KZ: usize>(
 }
 
 /// Relative error bound used for the node slabs; covers the rounding of the
-/// quantised-plane reconstruction, of the node quantisation itself and of the
-/// pre-split clipping of obvhs (a few ulps of the coordinates involved).
+/// slab distances, of obvhs's node quantisation (its f32 `floor`/`ceil` of
+/// rounded differences) and of its pre-split clipping (a few ulps of the
+/// coordinates involved).
 const NODE_SLACK: f32 = gamma(8);
-
-#[inline(always)]
-fn q4(v: &[u8; 8], i: usize) -> Vec4 {
-    Vec4::new(
-        v[i * 4] as f32,
-        v[i * 4 + 1] as f32,
-        v[i * 4 + 2] as f32,
-        v[i * 4 + 3] as f32,
-    )
-}
-
-/// Ray against the eight quantised child boxes of a CWBVH node.
-///
-/// Same as obvhs's `CwBvhNode::intersect_ray_simd` except that (1) the
-/// interval starts at 0 instead of obvhs's hard-coded 1e-4, which would skip
-/// close hits of short or unnormalised rays, and (2) every slab interval is
-/// widened by a conservative bound on its rounding error (in the spirit of Ize
-/// 2013, "Robust BVH Ray Traversal"), so a ray grazing a box that holds the
-/// triangle it hits is never culled — watertightness of the leaf test is only
-/// useful if the leaf is reached. The per-axis slab offsets
-/// `p/d − (o/d ± S)` use the per-ray constants of [`PreparedRay::slab_lo`].
-#[inline(always)]
-fn intersect_node(node: &CwBvhNode, r: &PreparedRay, t_max: f32, oct_inv4: u32) -> u32 {
-    let p_inv = Vec3A::from(node.p) * r.inv_dir;
-    let adj_dir_inv = node.compute_extent() * r.inv_dir;
-    let lo = p_inv - r.slab_lo;
-    let hi = p_inv - r.slab_hi;
-    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
-    let (sdx, sdy, sdz) = (
-        Vec4::splat(adj_dir_inv.x),
-        Vec4::splat(adj_dir_inv.y),
-        Vec4::splat(adj_dir_inv.z),
-    );
-    let (lox, loy, loz) = (Vec4::splat(lo.x), Vec4::splat(lo.y), Vec4::splat(lo.z));
-    let (hix, hiy, hiz) = (Vec4::splat(hi.x), Vec4::splat(hi.y), Vec4::splat(hi.z));
-    let tmax_v = Vec4::splat(t_max);
-    let mut hit_mask = 0u32;
-    for i in 0..2 {
-        let (a, b) = (q4(&node.child_min_x, i), q4(&node.child_max_x, i));
-        let (near, far) = if r.neg[0] { (b, a) } else { (a, b) };
-        let tmin_x = near * sdx + lox;
-        let tmax_x = far * sdx + hix;
-        let (a, b) = (q4(&node.child_min_y, i), q4(&node.child_max_y, i));
-        let (near, far) = if r.neg[1] { (b, a) } else { (a, b) };
-        let tmin_y = near * sdy + loy;
-        let tmax_y = far * sdy + hiy;
-        let (a, b) = (q4(&node.child_min_z, i), q4(&node.child_max_z, i));
-        let (near, far) = if r.neg[2] { (b, a) } else { (a, b) };
-        let tmin_z = near * sdz + loz;
-        let tmax_z = far * sdz + hiz;
-        let tmin = tmin_x.max(tmin_y).max(tmin_z).max(Vec4::ZERO);
-        let tmax = tmax_x.min(tmax_y).min(tmax_z).min(tmax_v);
-        let mask = tmin.cmple(tmax).bitmask();
-        for j in 0..4 {
-            if mask & (1 << j) != 0 {
-                let offset = i * 4 + j;
-                hit_mask |=
-                    extract_byte64(child_bits8, offset) << extract_byte64(bit_index8, offset);
-            }
-        }
-    }
-    hit_mask
-}
 
 /// Build settings of the final BVH: obvhs's `slow_build` (PLOC with a high
 /// search distance, pre-splitting of large triangles, 20% reinsertion).
@@ -280,13 +229,15 @@ pub fn default_build_params() -> BvhBuildParams {
     BvhBuildParams::slow_build()
 }
 
-/// A CWBVH over a [`TriangleMesh`], with the leaf triangles copied in BVH order.
+/// A wide BVH over a [`TriangleMesh`] (built by obvhs, traversed with our
+/// 8-wide SoA layout of [`crate::wide`]), with the leaf triangles copied in
+/// BVH order.
 ///
 /// Triangles with non-finite vertices, out-of-range indices or a zero cross
 /// product (zero area) are left out: they can never be hit.
 #[derive(Clone, Debug, Default)]
 pub struct Accel {
-    bvh: CwBvh,
+    nodes: Vec<Node8>,
     /// Leaf triangle data, indexed by BVH primitive slot.
     tris: Vec<LeafTri>,
     /// Slot → triangle index in the mesh.
@@ -301,8 +252,61 @@ pub struct Accel {
     /// Per mesh triangle, one bit: consult the hit filter for it (see
     /// [`Accel::set_filter_mask`]). Empty when no triangle needs a filter.
     filter_bits: Vec<u64>,
+    isa: Isa,
     build_time: Duration,
 }
+
+/// Traversal stack entry: the entry distance of a child and `node << 3 | slot`.
+type Entry = (f32, u32);
+
+/// Capacity of the on-stack traversal stack. obvhs's CWBVH is at most 32
+/// levels deep (checked by its validation), so at most 7·32 + 1 entries are
+/// live; deeper trees spill to a `Vec` instead of failing.
+const STACK: usize = 256;
+
+/// LIFO of [`Entry`]s on the call stack, spilling to the heap past [`STACK`].
+struct Stack {
+    buf: [MaybeUninit<Entry>; STACK],
+    len: usize,
+    spill: Vec<Entry>,
+}
+
+impl Stack {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            buf: [const { MaybeUninit::uninit() }; STACK],
+            len: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, e: Entry) {
+        if self.len < STACK {
+            self.buf[self.len] = MaybeUninit::new(e);
+            self.len += 1;
+        } else {
+            self.spill.push(e);
+        }
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        if !self.spill.is_empty() {
+            return self.spill.pop();
+        }
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: entries below `len` were written by `push`.
+        Some(unsafe { self.buf[self.len].assume_init() })
+    }
+}
+
+const ISA_PORTABLE: u8 = 0;
+const ISA_AVX2: u8 = 1;
 
 impl Accel {
     /// Builds the BVH over all valid triangles of `mesh` with
@@ -340,14 +344,17 @@ impl Accel {
                     .map_or(Vec3::Z, crate::mesh::geometric_normal)
             })
             .collect();
+        let isa = Isa::detect();
         if tris.is_empty() {
             return Accel {
+                isa,
                 build_time: start.elapsed(),
                 ..Default::default()
             };
         }
         let mut core = Duration::ZERO;
-        let mut bvh = build_cwbvh_from_tris(&tris, params, &mut core);
+        let bvh = build_cwbvh_from_tris(&tris, params, &mut core);
+        let nodes = wide::from_cwbvh(&bvh);
         let mut leaf = Vec::with_capacity(bvh.primitive_indices.len());
         let mut prims = Vec::with_capacity(bvh.primitive_indices.len());
         for &i in &bvh.primitive_indices {
@@ -355,10 +362,7 @@ impl Accel {
             leaf.push(LeafTri::new([t.v0.into(), t.v1.into(), t.v2.into()]));
             prims.push(ids[i as usize]);
         }
-        // Traversal reports BVH slots; `prims` replaces obvhs's index map.
-        bvh.primitive_indices = Vec::new();
-        bvh.exact_node_aabbs = None;
-        bvh.nodes.shrink_to_fit();
+        drop(bvh);
         let (lo, hi) = tris
             .iter()
             .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), t| {
@@ -369,14 +373,32 @@ impl Accel {
             });
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
         Accel {
-            bvh,
+            nodes,
             scene_slack,
             tris: leaf,
             prims,
             prim_ng,
             filter_bits: Vec::new(),
+            isa,
             build_time: start.elapsed(),
         }
+    }
+
+    /// The instruction set the traversal uses (detected at build).
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Forces an instruction set, for tests and measurements; a set the CPU
+    /// lacks falls back to the best one it has.
+    pub fn set_isa(&mut self, isa: Isa) {
+        let best = Isa::detect();
+        self.isa = match (isa, best) {
+            (Isa::Portable, _) => Isa::Portable,
+            (_, Isa::Portable) => Isa::Portable,
+            (Isa::Avx2, _) => Isa::Avx2,
+            (Isa::Avx512, b) => b,
+        };
     }
 
     /// Marks the triangles whose hits must be confirmed by the filter of
@@ -419,17 +441,18 @@ impl Accel {
         self.prim_ng.get(prim as usize).copied()
     }
 
-    /// Number of CWBVH nodes.
+    /// Number of 8-wide BVH nodes.
     pub fn num_nodes(&self) -> usize {
-        self.bvh.nodes.len()
+        self.nodes.len()
     }
 
     /// Heap memory held by the structure, in bytes.
     pub fn memory_bytes(&self) -> usize {
-        self.bvh.nodes.capacity() * std::mem::size_of::<CwBvhNode>()
+        self.nodes.capacity() * std::mem::size_of::<Node8>()
             + self.tris.capacity() * std::mem::size_of::<LeafTri>()
             + self.prims.capacity() * 4
             + self.prim_ng.capacity() * std::mem::size_of::<Vec3>()
+            + self.filter_bits.capacity() * 8
     }
 
     /// Wall time of [`Accel::build`] (including the leaf data copy).
@@ -439,23 +462,21 @@ impl Accel {
 
     /// True when no triangle can be hit.
     pub fn is_empty(&self) -> bool {
-        self.bvh.nodes.is_empty()
+        self.nodes.is_empty()
     }
 
     /// The closest hit with `0 < t < ray.t_max`, or `None`. Invalid rays (NaN,
     /// infinite, zero direction) return `None`.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        if self.bvh.nodes.is_empty() {
-            return None;
-        }
-        let r = PreparedRay::new(ray, self.scene_slack)?;
-        let accept = |_: Hit| true;
-        match r.kz {
-            0 => self.closest::<0, false>(&r, &accept),
-            1 => self.closest::<1, false>(&r, &accept),
-            _ => self.closest::<2, false>(&r, &accept),
-        }
+        self.closest_dispatch::<false>(ray, &|_| true)
+    }
+
+    /// True when anything is hit with `0 < t < ray.t_max`; stops at the first
+    /// such hit. Invalid rays return `false`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.any_dispatch::<false>(ray, &|_| true)
     }
 
     /// Like [`Accel::intersect`], but a hit on a triangle marked by
@@ -471,15 +492,7 @@ impl Accel {
         if self.filter_bits.is_empty() {
             return self.intersect(ray);
         }
-        if self.bvh.nodes.is_empty() {
-            return None;
-        }
-        let r = PreparedRay::new(ray, self.scene_slack)?;
-        match r.kz {
-            0 => self.closest::<0, true>(&r, filter),
-            1 => self.closest::<1, true>(&r, filter),
-            _ => self.closest::<2, true>(&r, filter),
-        }
+        self.closest_dispatch::<true>(ray, filter)
     }
 
     /// Like [`Accel::occluded`], with the filter of
@@ -490,63 +503,194 @@ impl Accel {
         if self.filter_bits.is_empty() {
             return self.occluded(ray);
         }
-        if self.bvh.nodes.is_empty() {
-            return false;
-        }
-        let Some(r) = PreparedRay::new(ray, self.scene_slack) else {
-            return false;
-        };
-        match r.kz {
-            0 => self.any::<0, true>(&r, filter),
-            1 => self.any::<1, true>(&r, filter),
-            _ => self.any::<2, true>(&r, filter),
-        }
-    }
-
-    /// True when anything is hit with `0 < t < ray.t_max`; stops at the first
-    /// such hit. Invalid rays return `false`.
-    #[inline]
-    pub fn occluded(&self, ray: &Ray) -> bool {
-        if self.bvh.nodes.is_empty() {
-            return false;
-        }
-        let Some(r) = PreparedRay::new(ray, self.scene_slack) else {
-            return false;
-        };
-        let accept = |_: Hit| true;
-        match r.kz {
-            0 => self.any::<0, false>(&r, &accept),
-            1 => self.any::<1, false>(&r, &accept),
-            _ => self.any::<2, false>(&r, &accept),
-        }
+        self.any_dispatch::<true>(ray, filter)
     }
 
     #[inline(always)]
-    fn closest<const KZ: usize, const FILTER: bool>(
+    fn closest_dispatch<const FILTER: bool>(
+        &self,
+        ray: &Ray,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> Option<Hit> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let r = PreparedRay::new(ray, self.scene_slack)?;
+        #[cfg(target_arch = "x86_64")]
+        {
+            match self.isa {
+                // SAFETY: `isa` is only Avx2/Avx512 when the CPU has those
+                // features (`Isa::detect`, `set_isa`).
+                Isa::Avx512 => return unsafe { self.closest_avx512::<FILTER>(&r, filter) },
+                Isa::Avx2 => return unsafe { self.closest_avx2::<FILTER>(&r, filter) },
+                Isa::Portable => {}
+            }
+        }
+        self.closest_kz::<FILTER, ISA_PORTABLE>(&r, filter)
+    }
+
+    #[inline(always)]
+    fn any_dispatch<const FILTER: bool>(&self, ray: &Ray, filter: &impl Fn(Hit) -> bool) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let Some(r) = PreparedRay::new(ray, self.scene_slack) else {
+            return false;
+        };
+        #[cfg(target_arch = "x86_64")]
+        {
+            match self.isa {
+                // SAFETY: as in `closest_dispatch`.
+                Isa::Avx512 => return unsafe { self.any_avx512::<FILTER>(&r, filter) },
+                Isa::Avx2 => return unsafe { self.any_avx2::<FILTER>(&r, filter) },
+                Isa::Portable => {}
+            }
+        }
+        self.any_kz::<FILTER, ISA_PORTABLE>(&r, filter)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn closest_avx2<const FILTER: bool>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> Option<Hit> {
-        let mut state = self.bvh.new_traversal(r.dir);
-        let mut node;
+        self.closest_kz::<FILTER, ISA_AVX2>(r, filter)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+    unsafe fn closest_avx512<const FILTER: bool>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> Option<Hit> {
+        self.closest_kz::<FILTER, ISA_AVX2>(r, filter)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn any_avx2<const FILTER: bool>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> bool {
+        self.any_kz::<FILTER, ISA_AVX2>(r, filter)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+    unsafe fn any_avx512<const FILTER: bool>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> bool {
+        self.any_kz::<FILTER, ISA_AVX2>(r, filter)
+    }
+
+    #[inline(always)]
+    fn closest_kz<const FILTER: bool, const ISA: u8>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> Option<Hit> {
+        match r.kz {
+            0 => self.closest::<0, FILTER, ISA>(r, filter),
+            1 => self.closest::<1, FILTER, ISA>(r, filter),
+            _ => self.closest::<2, FILTER, ISA>(r, filter),
+        }
+    }
+
+    #[inline(always)]
+    fn any_kz<const FILTER: bool, const ISA: u8>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> bool {
+        match r.kz {
+            0 => self.any::<0, FILTER, ISA>(r, filter),
+            1 => self.any::<1, FILTER, ISA>(r, filter),
+            _ => self.any::<2, FILTER, ISA>(r, filter),
+        }
+    }
+
+    /// The 8-lane node test in the instruction set `ISA`.
+    #[inline(always)]
+    fn node_test<const ISA: u8>(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32; 8]) {
+        #[cfg(target_arch = "x86_64")]
+        if ISA == ISA_AVX2 {
+            // SAFETY: ISA_AVX2 code is only instantiated inside functions
+            // with `target_feature(enable = "avx2,fma")`, which are only
+            // called when the CPU has them.
+            return unsafe { wide::test_avx2(node, r, t_max) };
+        }
+        wide::test_portable(node, r, t_max)
+    }
+
+    /// Closest hit: children are visited front to back (sorted by their
+    /// entry distance along the ray, so the order follows the ray's direction
+    /// and origin), and a popped child whose entry distance is beyond the
+    /// closest hit so far is skipped.
+    #[inline(always)]
+    fn closest<const KZ: usize, const FILTER: bool, const ISA: u8>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> Option<Hit> {
+        let nodes = &self.nodes[..];
+        let mut stack = Stack::new();
         let mut t_best = r.t_max;
-        let mut best = None;
-        obvhs::traverse!(
-            self.bvh,
-            node,
-            state,
-            intersect_node(node, r, t_best, state.oct_inv4),
-            {
-                let slot = state.primitive_id as usize;
-                if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best)
-                    && t < t_best
-                    && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
-                {
-                    t_best = t;
-                    best = Some((slot, b1, b2));
+        let mut best: Option<(usize, f32, f32)> = None;
+        let mut node = 0usize;
+        'traverse: loop {
+            let n = &nodes[node];
+            let (mut mask, tmin) = Self::node_test::<ISA>(n, &r.node, t_best);
+            // Collect the hit children and sort them by entry distance.
+            let mut hits = [(0.0f32, 0u32); 8];
+            let mut k = 0;
+            while mask != 0 {
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let e = (tmin[i], ((node as u32) << 3) | i as u32);
+                let mut j = k;
+                while j > 0 && hits[j - 1].0 < e.0 {
+                    hits[j] = hits[j - 1];
+                    j -= 1;
+                }
+                hits[j] = e;
+                k += 1;
+            }
+            // Farthest first, so the nearest is on top.
+            for &h in &hits[..k] {
+                stack.push(h);
+            }
+            loop {
+                let Some((t, e)) = stack.pop() else {
+                    break 'traverse;
+                };
+                if t > t_best {
+                    continue;
+                }
+                let (nd, slot) = ((e >> 3) as usize, (e & 7) as usize);
+                let parent = &nodes[nd];
+                let child = parent.child[slot] as usize;
+                let count = parent.count[slot] as usize;
+                if count == 0 {
+                    node = child;
+                    continue 'traverse;
+                }
+                for slot in child..child + count {
+                    if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best)
+                        && t < t_best
+                        && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
+                    {
+                        t_best = t;
+                        best = Some((slot, b1, b2));
+                    }
                 }
             }
-        );
+        }
         best.map(|(slot, b1, b2)| Hit {
             t: t_best,
             prim: self.prims[slot],
@@ -555,34 +699,47 @@ impl Accel {
         })
     }
 
+    /// Any hit: no ordering, stops at the first accepted hit.
     #[inline(always)]
-    fn any<const KZ: usize, const FILTER: bool>(
+    fn any<const KZ: usize, const FILTER: bool, const ISA: u8>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
-        let mut state = self.bvh.new_traversal(r.dir);
-        let mut node;
-        let mut hit = false;
-        'outer: {
-            obvhs::traverse!(
-                self.bvh,
-                node,
-                state,
-                intersect_node(node, r, r.t_max, state.oct_inv4),
-                {
-                    let slot = state.primitive_id as usize;
+        let nodes = &self.nodes[..];
+        let mut stack = Stack::new();
+        let mut node = 0usize;
+        'traverse: loop {
+            let n = &nodes[node];
+            let (mut mask, _) = Self::node_test::<ISA>(n, &r.node, r.t_max);
+            while mask != 0 {
+                let i = mask.trailing_zeros();
+                mask &= mask - 1;
+                stack.push((0.0, ((node as u32) << 3) | i));
+            }
+            loop {
+                let Some((_, e)) = stack.pop() else {
+                    break 'traverse;
+                };
+                let (nd, slot) = ((e >> 3) as usize, (e & 7) as usize);
+                let parent = &nodes[nd];
+                let child = parent.child[slot] as usize;
+                let count = parent.count[slot] as usize;
+                if count == 0 {
+                    node = child;
+                    continue 'traverse;
+                }
+                for slot in child..child + count {
                     if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max)
                         && t < r.t_max
                         && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
                     {
-                        hit = true;
-                        break 'outer;
+                        return true;
                     }
                 }
-            );
+            }
         }
-        hit
+        false
     }
 
     /// The filter's verdict on a leaf hit (true for unmarked triangles).

@@ -1,5 +1,5 @@
-//! Rays, world-space triangle meshes, a CWBVH on obvhs with a watertight
-//! triangle test, and robust ray spawning.
+//! Rays, world-space triangle meshes, an 8-wide SIMD BVH (built with obvhs)
+//! with a watertight triangle test, and robust ray spawning.
 //!
 //! ```
 //! use glam::Vec3;
@@ -22,6 +22,7 @@ pub mod mesh;
 pub mod ray;
 pub mod spawn;
 pub mod test_util;
+pub mod wide;
 
 pub use accel::{Accel, Hit, default_build_params};
 pub use mesh::{MeshError, SurfaceInteraction, TriangleMesh};
@@ -30,3 +31,4 @@ pub use spawn::{
     MACHINE_EPSILON, SHADOW_EPSILON, gamma, next_float_down, next_float_up, offset_ray_origin,
     spawn_ray, spawn_ray_to, spawn_ray_to_point,
 };
+pub use wide::Isa;
