@@ -10,6 +10,7 @@
 //! |---|---|
 //! | [`rng`] | [`Pcg32`], O'Neill's PCG32 with hashed per-sample streams |
 //! | [`alias`] | [`AliasTable`]: O(1) discrete sampling (Walker/Vose) |
+//! | [`distribution2d`] | piecewise-constant 1D/2D densities by CDF inversion (pbrt-v4 `PiecewiseConstant2D`) |
 //! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
 //! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
 //! | [`measure`] | area ↔ solid-angle density conversions |
@@ -33,6 +34,7 @@
 pub mod alias;
 #[cfg(feature = "testing")]
 pub mod chi2;
+pub mod distribution2d;
 pub mod frame;
 pub mod measure;
 pub mod mis;
@@ -45,5 +47,6 @@ pub mod warp;
 pub use glam;
 
 pub use alias::{AliasError, AliasTable};
+pub use distribution2d::{Distribution1D, Distribution2D};
 pub use frame::Frame;
 pub use rng::Pcg32;
