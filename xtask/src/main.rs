@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 mod baseline;
+mod bench;
 mod engine;
 mod imageio;
 mod plot;
@@ -71,6 +72,56 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed_spread: usize,
     },
+    /// Speed and memory per generated scene and a generated 1 M-triangle
+    /// scene: load time split, bytes/triangle, samples/s, Mrays/s by kind.
+    Bench(BenchCli),
+    /// One scene of `bench`, in its own process (prints one JSON row).
+    #[command(hide = true)]
+    BenchOne {
+        scene: PathBuf,
+        #[command(flatten)]
+        opts: BenchCli,
+    },
+}
+
+#[derive(clap::Args, Clone, Debug)]
+struct BenchCli {
+    /// Image width (height from the camera's aspect).
+    #[arg(long, default_value_t = 256)]
+    width: u32,
+    #[arg(long, default_value_t = 64)]
+    spp: u32,
+    #[arg(long, default_value_t = 8)]
+    depth: u32,
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Repetitions of each traversal measurement (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    reps: usize,
+    /// Only these scenes (file stems, `big` for the 1 M-triangle scene; repeatable).
+    #[arg(long = "scene")]
+    scenes: Vec<String>,
+    /// JSON output.
+    #[arg(long, default_value = "target/xtask/bench.json")]
+    out: PathBuf,
+    /// Latitude bands of the big sphere: 2·(2r)·(r − 1) triangles (512: 1,046,528).
+    #[arg(long, default_value_t = 512)]
+    big_rings: u32,
+}
+
+impl BenchCli {
+    fn args(self) -> bench::BenchArgs {
+        bench::BenchArgs {
+            width: self.width,
+            spp: self.spp,
+            depth: self.depth,
+            threads: self.threads,
+            reps: self.reps,
+            scenes: self.scenes,
+            out: self.out,
+            big_rings: self.big_rings.max(2),
+        }
+    }
 }
 
 /// The workspace root: the parent of this crate's directory.
@@ -100,6 +151,8 @@ fn main() -> anyhow::Result<()> {
             scenes_dir: engine::scenes_dir(),
             out_dir: engine::scenes_dir().join("refs"),
         }),
+        Command::Bench(b) => bench::run(&b.args()),
+        Command::BenchOne { scene, opts } => bench::run_one(&scene, &opts.args()),
         Command::Render {
             quick,
             bless,

@@ -155,7 +155,7 @@ enum Mat {
 
 /// Accumulates one glTF document.
 #[derive(Default)]
-struct Doc {
+pub(crate) struct Doc {
     buffer: Vec<u8>,
     views: Vec<Value>,
     accessors: Vec<Value>,
@@ -303,7 +303,7 @@ impl Doc {
             "translation": from.to_array(), "rotation": rot.normalize().to_array()}));
     }
 
-    fn write(self, path: &Path, description: &str) -> anyhow::Result<()> {
+    pub(crate) fn write(self, path: &Path, description: &str) -> anyhow::Result<()> {
         let mut used = vec!["KHR_materials_emissive_strength"];
         let text = serde_json::to_string(&self.materials)?;
         if text.contains("KHR_materials_transmission") {
@@ -431,6 +431,26 @@ fn cornell_small_light() -> Doc {
         Vec3::new(-0.35, -0.4, -0.3),
         Quat::from_rotation_y(0.31),
         1.0,
+    );
+    d
+}
+
+/// The Cornell box (small light) holding one diffuse UV sphere of
+/// `2·segments·(rings − 1)` triangles: `cargo xtask bench`'s big-mesh scene.
+pub(crate) fn cornell_big_sphere(rings: u32, segments: u32) -> Doc {
+    let mut d = Doc::default();
+    cornell_camera(&mut d);
+    cornell_walls(&mut d, SMALL_SIDE, SMALL_SIDE, small_le());
+    let s = Geo::sphere(rings, segments);
+    let acc = d.geometry(&s);
+    d.instance(
+        "big sphere",
+        &s,
+        acc,
+        &Mat::Diffuse(Vec3::new(0.6, 0.6, 0.6)),
+        Vec3::new(0.0, -0.45, 0.0),
+        Quat::IDENTITY,
+        0.5,
     );
     d
 }

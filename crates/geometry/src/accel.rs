@@ -10,7 +10,11 @@ use crate::spawn::gamma;
 use crate::wide::{self, Isa, Node8, NodeRay};
 use glam::{Vec3, Vec3A, Vec3Swizzles};
 use obvhs::BvhBuildParams;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
+use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
+use obvhs::ploc::PlocBuilder;
+use obvhs::splits::split_aabbs_preset;
 use obvhs::triangle::Triangle;
 use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
@@ -316,10 +320,18 @@ impl Accel {
     }
 
     /// Builds with explicit obvhs build settings.
+    ///
+    /// The steps of obvhs's `build_cwbvh_from_tris` (pre-split, PLOC,
+    /// reinsertion, collapse to a CWBVH), reordered so that the transient
+    /// copies do not all live at once: the obvhs triangles (48 B each) are
+    /// freed before PLOC, the box list before the collapse, the binary tree
+    /// before the leaf data is copied, and the leaf data is read from the mesh.
     pub fn build_with_params(mesh: &TriangleMesh, params: BvhBuildParams) -> Accel {
         let start = Instant::now();
+        let isa = Isa::detect();
         let mut ids = Vec::with_capacity(mesh.len());
-        let mut tris = Vec::with_capacity(mesh.len());
+        let mut aabbs = Vec::with_capacity(mesh.len());
+        let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         for prim in 0..mesh.len() as u32 {
             let Some(v) = mesh.try_vertices(prim) else {
                 continue;
@@ -332,11 +344,11 @@ impl Accel {
                 continue;
             }
             ids.push(prim);
-            tris.push(Triangle {
-                v0: v[0].into(),
-                v1: v[1].into(),
-                v2: v[2].into(),
-            });
+            let (a, b, c) = (Vec3A::from(v[0]), Vec3A::from(v[1]), Vec3A::from(v[2]));
+            let (tlo, thi) = (a.min(b).min(c), a.max(b).max(c));
+            lo = lo.min(tlo);
+            hi = hi.max(thi);
+            aabbs.push(Aabb::new(tlo, thi));
         }
         let prim_ng = (0..mesh.len() as u32)
             .map(|prim| {
@@ -344,33 +356,57 @@ impl Accel {
                     .map_or(Vec3::Z, crate::mesh::geometric_normal)
             })
             .collect();
-        let isa = Isa::detect();
-        if tris.is_empty() {
+        if ids.is_empty() {
             return Accel {
                 isa,
+                prim_ng,
                 build_time: start.elapsed(),
                 ..Default::default()
             };
         }
-        let mut core = Duration::ZERO;
-        let bvh = build_cwbvh_from_tris(&tris, params, &mut core);
+        let mut indices: Vec<u32> = (0..ids.len() as u32).collect();
+        if params.pre_split {
+            let tris: Vec<Triangle> = ids
+                .iter()
+                .map(|&p| {
+                    let v = mesh.vertices(p);
+                    Triangle {
+                        v0: v[0].into(),
+                        v1: v[1].into(),
+                        v2: v[2].into(),
+                    }
+                })
+                .collect();
+            let (mut largest, mut sum) = (0.0f32, 0.0f32);
+            for b in &aabbs {
+                let h = b.half_area();
+                largest = largest.max(h);
+                sum += h;
+            }
+            let avg = sum / aabbs.len() as f32;
+            split_aabbs_preset(&mut aabbs, &mut indices, &tris, avg, largest);
+        }
+        let mut bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
+            params.ploc_search_distance,
+            &aabbs,
+            indices,
+            params.sort_precision,
+            params.search_depth_threshold,
+        );
+        drop(aabbs);
+        bvh2.uses_spatial_splits = params.pre_split;
+        ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+        let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
+        drop(bvh2);
         let nodes = wide::from_cwbvh(&bvh);
         let mut leaf = Vec::with_capacity(bvh.primitive_indices.len());
         let mut prims = Vec::with_capacity(bvh.primitive_indices.len());
         for &i in &bvh.primitive_indices {
-            let t = &tris[i as usize];
-            leaf.push(LeafTri::new([t.v0.into(), t.v1.into(), t.v2.into()]));
-            prims.push(ids[i as usize]);
+            let prim = ids[i as usize];
+            leaf.push(LeafTri::new(mesh.vertices(prim)));
+            prims.push(prim);
         }
         drop(bvh);
-        let (lo, hi) = tris
-            .iter()
-            .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), t| {
-                (
-                    lo.min(t.v0).min(t.v1).min(t.v2),
-                    hi.max(t.v0).max(t.v1).max(t.v2),
-                )
-            });
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
         Accel {
             nodes,

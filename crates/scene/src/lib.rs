@@ -150,14 +150,31 @@ pub struct Scene {
     pub defaults: RenderDefaults,
     /// The file it was loaded from (empty for scenes built in code).
     pub path: PathBuf,
+    /// Where the loading time went.
+    pub timings: LoadTimings,
+}
+
+/// Load time split (wall clock): parsing and validation, the BVH build, the
+/// light tables.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LoadTimings {
+    /// Reading and parsing the file(s), instancing, validation.
+    pub parse: std::time::Duration,
+    /// [`Accel::build`].
+    pub bvh: std::time::Duration,
+    /// The light sampler's tables.
+    pub lights: std::time::Duration,
 }
 
 /// Load a scene file, choosing the loader by extension (case-insensitive):
 /// `.gltf`/`.glb` (glTF 2.0), `.obj` (OBJ/MTL), `.toml` (manifest).
 pub fn load(path: &Path, opts: &LoadOptions) -> Result<Scene, SceneError> {
+    let start = std::time::Instant::now();
     let parts = parts::load_parts(path, opts)?;
     let mut scene = parts.into_scene(path)?;
     scene.path = path.to_path_buf();
+    let t = &mut scene.timings;
+    t.parse = start.elapsed().saturating_sub(t.bvh + t.lights);
     Ok(scene)
 }
 

@@ -381,9 +381,17 @@ impl Parts {
                 Camera::frame_bounds(min, max)
             }
         };
+        let t_lights = std::time::Instant::now();
         let lights = LightSampler::build(&mesh, &self.materials);
+        let t_lights = t_lights.elapsed();
         let accel = Accel::build(&mesh);
+        let timings = crate::LoadTimings {
+            parse: Default::default(),
+            bvh: accel.build_time(),
+            lights: t_lights,
+        };
         Ok(Scene {
+            timings,
             mesh,
             accel,
             materials: self.materials,
