@@ -70,6 +70,7 @@ fn model(b: &Bsdf) -> &'static str {
         Bsdf::Conductor { .. } if b.is_delta() => "mirror",
         Bsdf::Conductor { .. } => "conductor",
         Bsdf::Plastic { .. } => "plastic",
+        Bsdf::MetallicRoughness(_) => "metallic-roughness",
     }
 }
 

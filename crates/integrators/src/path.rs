@@ -213,7 +213,7 @@ pub(crate) fn radiance(
             break;
         }
         beta *= bs.weight;
-        if let Bsdf::Dielectric { eta } = bsdf
+        if let Some(eta) = bsdf.transmission_eta()
             && bs.wi.z * wo_local.z < 0.0
         {
             // Refraction scaled radiance by 1/η′²; undo it for roulette

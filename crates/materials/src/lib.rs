@@ -60,12 +60,16 @@ use std::fmt;
 
 use glam::{Vec2, Vec3};
 
+pub mod albedo;
 pub mod fresnel;
+pub mod gltf_bsdf;
 pub mod microfacet;
+pub mod rough_dielectric;
 
 pub use fresnel::{
     f0_from_ior, fresnel_dielectric, fresnel_schlick, fresnel_schlick_scalar, reflect, refract,
 };
+pub use gltf_bsdf::MetallicRoughness;
 pub use microfacet::MIN_ALPHA;
 
 /// Linear Rec. 709 RGB.
@@ -119,6 +123,9 @@ pub enum Bsdf {
         /// Coat GGX α (= roughness²).
         alpha: f32,
     },
+    /// The glTF metallic-roughness BSDF, energy-conserving, with IOR,
+    /// specular and (smooth or rough) transmission: see [`gltf_bsdf`].
+    MetallicRoughness(MetallicRoughness),
 }
 
 /// One sampled direction.
@@ -182,6 +189,13 @@ pub enum MaterialError {
     InvalidIor(f32),
     /// A roughness α that is not finite and ≥ 0.
     InvalidAlpha(f32),
+    /// A factor (metallic, roughness, specular, transmission) outside [0, 1].
+    InvalidFactor {
+        /// Which parameter.
+        parameter: &'static str,
+        /// The offending value.
+        value: f32,
+    },
 }
 
 impl fmt::Display for MaterialError {
@@ -196,6 +210,9 @@ impl fmt::Display for MaterialError {
             }
             MaterialError::InvalidAlpha(v) => {
                 write!(f, "invalid roughness alpha {v}: must be finite and >= 0")
+            }
+            MaterialError::InvalidFactor { parameter, value } => {
+                write!(f, "invalid {parameter} {value}: must lie in [0, 1]")
             }
         }
     }
@@ -294,6 +311,22 @@ impl Bsdf {
                 check_ior(eta)?;
                 check_alpha(alpha)
             }
+            Bsdf::MetallicRoughness(p) => {
+                check_color("base colour", p.base)?;
+                check_color("specular colour", p.specular_color)?;
+                check_ior(p.eta)?;
+                for (parameter, value) in [
+                    ("metallic", p.metallic),
+                    ("roughness", p.roughness),
+                    ("specular", p.specular),
+                    ("transmission", p.transmission),
+                ] {
+                    if !(0.0..=1.0).contains(&value) {
+                        return Err(MaterialError::InvalidFactor { parameter, value });
+                    }
+                }
+                Ok(())
+            }
         }
     }
 
@@ -306,13 +339,29 @@ impl Bsdf {
             Bsdf::Dielectric { .. } => true,
             Bsdf::Conductor { alpha, .. } => !(alpha >= MIRROR_ALPHA),
             Bsdf::Diffuse { .. } | Bsdf::Plastic { .. } => false,
+            Bsdf::MetallicRoughness(p) => p.is_delta(),
         }
     }
 
     /// Whether the model can transmit (send `wi` to the other side of the surface).
     #[inline]
     pub fn has_transmission(&self) -> bool {
-        matches!(self, Bsdf::Dielectric { .. })
+        match self {
+            Bsdf::Dielectric { .. } => true,
+            Bsdf::MetallicRoughness(p) => p.has_transmission(),
+            _ => false,
+        }
+    }
+
+    /// The relative IOR of a transmitting model (for the integrator's
+    /// radiance-scaling bookkeeping, pbrt-v4 `etaScale`), `None` otherwise.
+    #[inline]
+    pub fn transmission_eta(&self) -> Option<f32> {
+        match *self {
+            Bsdf::Dielectric { eta } => Some(safe_eta(eta)),
+            Bsdf::MetallicRoughness(p) if p.has_transmission() => Some(safe_eta(p.eta)),
+            _ => None,
+        }
     }
 
     /// Multiplies the base colour by a texture value: the albedo of diffuse and
@@ -334,6 +383,10 @@ impl Bsdf {
                 alpha,
             },
             d @ Bsdf::Dielectric { .. } => d,
+            Bsdf::MetallicRoughness(p) => Bsdf::MetallicRoughness(MetallicRoughness {
+                base: p.base * texel,
+                ..p
+            }),
         }
     }
 
@@ -350,6 +403,9 @@ impl Bsdf {
     /// Reciprocal: f(wo, wi) = f(wi, wo).
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
+        if let Bsdf::MetallicRoughness(p) = self {
+            return p.eval(wo, wi);
+        }
         if self.is_delta() || !(wo.z * wi.z > 0.0) {
             return Rgb::ZERO;
         }
@@ -373,7 +429,7 @@ impl Bsdf {
                 let spec = microfacet::specular_no_fresnel(wo, wi, wm, alpha);
                 (1.0 - f) * FRAC_1_PI * albedo + Rgb::splat(f * spec)
             }
-            Bsdf::Dielectric { .. } => Rgb::ZERO,
+            Bsdf::Dielectric { .. } | Bsdf::MetallicRoughness(_) => Rgb::ZERO,
         }
     }
 
@@ -389,6 +445,9 @@ impl Bsdf {
     ///   lobe probability p_spec of [`Bsdf::plastic_specular_probability`].
     #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if let Bsdf::MetallicRoughness(p) = self {
+            return p.pdf(wo, wi);
+        }
         if self.is_delta() || !(wo.z * wi.z > 0.0) {
             return 0.0;
         }
@@ -403,7 +462,7 @@ impl Bsdf {
                 let spec = microfacet::reflection_pdf(wo, wi, microfacet::clamp_alpha(alpha));
                 p_spec * spec + (1.0 - p_spec) * wi.z * FRAC_1_PI
             }
-            Bsdf::Dielectric { .. } => 0.0,
+            Bsdf::Dielectric { .. } | Bsdf::MetallicRoughness(_) => 0.0,
         }
     }
 
@@ -445,6 +504,7 @@ impl Bsdf {
         }
         match *self {
             Bsdf::Dielectric { eta } => sample_dielectric(safe_eta(eta), wo, uc),
+            Bsdf::MetallicRoughness(p) => p.sample(wo, uc, u),
             Bsdf::Diffuse { albedo } => {
                 let flip = wo.z < 0.0;
                 let wi = cosine_sample(u);
@@ -540,7 +600,7 @@ fn plastic_p_spec(albedo: Rgb, eta: f32, cos_o: f32) -> f32 {
 
 /// Smooth dielectric sampling; see [`Bsdf::sample`]. `wo.z != 0`.
 #[inline]
-fn sample_dielectric(eta: f32, wo: Vec3, uc: f32) -> Option<BsdfSample> {
+pub(crate) fn sample_dielectric(eta: f32, wo: Vec3, uc: f32) -> Option<BsdfSample> {
     let cos_o = wo.z;
     let f = fresnel_dielectric(cos_o, eta);
     if uc < f {
