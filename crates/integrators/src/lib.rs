@@ -28,6 +28,7 @@ mod stats;
 
 pub use render::{
     Image, MAX_PIXELS, Progress, RenderError, RenderResult, Renderer, TILE_SIZE, render,
+    render_passes,
 };
 #[doc(hidden)]
 #[cfg(feature = "bias-injection")]

@@ -257,6 +257,27 @@ impl<'s> Renderer<'s> {
     /// A cut pass leaves some tiles one sample ahead; [`Renderer::image`]
     /// stays a correct per-pixel mean.
     pub fn render_pass_cancellable(&mut self, cancel: &AtomicBool) -> bool {
+        self.pass(None, cancel)
+    }
+
+    /// Renders the pass of index `pass`: sample `pass` of every pixel (the
+    /// pass index is the sample index that seeds the pixel's random numbers),
+    /// skipping the tiles not yet started once `cancel` is set. Returns
+    /// whether the pass is complete.
+    ///
+    /// Any set of distinct passes, rendered in any order and on any machine,
+    /// gives the same per-pixel sums as rendering them here in increasing
+    /// order (up to the order of the f64 additions): this is what lets
+    /// `lumis render --shard K/N` spread passes over machines and
+    /// `lumis merge` average them. Rendering the same index twice is the
+    /// caller's mistake (the two samples would be identical).
+    pub fn render_pass_index(&mut self, pass: u64, cancel: &AtomicBool) -> bool {
+        self.pass(Some(pass), cancel)
+    }
+
+    /// One pass: sample `index` of every pixel, or each tile's next sample
+    /// (`tile.samples`) when `index` is `None`.
+    fn pass(&mut self, index: Option<u64>, cancel: &AtomicBool) -> bool {
         let start = Instant::now();
         let scene = self.scene;
         let camera = &self.camera;
@@ -271,7 +292,10 @@ impl<'s> Renderer<'s> {
                     if cancel.load(Ordering::Relaxed) {
                         return (RayCounts::default(), false);
                     }
-                    (render_tile(scene, camera, params, width, seed, tile), true)
+                    let sample_index = index.unwrap_or(tile.samples as u64);
+                    let counts =
+                        render_tile(scene, camera, params, width, seed, sample_index, tile);
+                    (counts, true)
                 })
                 .reduce(
                     || (RayCounts::default(), true),
@@ -339,10 +363,10 @@ fn render_tile(
     params: &PathParams,
     width: u64,
     seed: u64,
+    sample_index: u64,
     tile: &mut Tile,
 ) -> RayCounts {
     let mut counts = RayCounts::default();
-    let sample_index = tile.samples as u64;
     for ty in 0..tile.h {
         let y = tile.y0 + ty;
         for tx in 0..tile.w {
@@ -379,8 +403,28 @@ pub fn render(
     settings: &RenderSettings,
     budget: Budget,
     cancel: &AtomicBool,
+    progress: impl FnMut(&Progress),
+) -> Result<RenderResult, RenderError> {
+    render_passes(scene, settings, budget, 0.., cancel, progress)
+}
+
+/// [`render`] restricted to the passes `indices` yields, taken in order until
+/// `budget` is met (or `indices` ends): pass `i` of a render always uses
+/// sample index `i`, so `lumis render --shard K/N` renders
+/// `(K..).step_by(N)` here and the union of the shards' passes is the
+/// single-machine render. `Budget::Spp(n)` means n passes of `indices`;
+/// time and ray budgets apply to this call alone. The indices must be
+/// distinct. `RenderResult::passes` counts the passes started; the first
+/// `RenderResult::spp` of `indices` are in the image.
+pub fn render_passes(
+    scene: &Scene,
+    settings: &RenderSettings,
+    budget: Budget,
+    indices: impl IntoIterator<Item = u64>,
+    cancel: &AtomicBool,
     mut progress: impl FnMut(&Progress),
 ) -> Result<RenderResult, RenderError> {
+    let mut indices = indices.into_iter();
     let mut renderer = Renderer::new(scene, *settings)?;
     let pixels = settings.width as f64 * settings.height as f64;
     let mut cancelled = false;
@@ -393,7 +437,10 @@ pub fn render(
             cancelled = true;
             break;
         }
-        let complete = renderer.render_pass_cancellable(cancel);
+        let Some(index) = indices.next() else {
+            break;
+        };
+        let complete = renderer.render_pass_index(index, cancel);
         let (_, fraction) = budget_status(budget, &renderer, pixels);
         progress(&Progress {
             passes: renderer.passes(),
