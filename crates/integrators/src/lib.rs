@@ -29,6 +29,7 @@ mod stats;
 pub use lumis_lights::{LightOptions, LightSampling, LightSelection};
 pub use render::{
     Image, MAX_PIXELS, Progress, RenderError, RenderResult, Renderer, TILE_SIZE, render,
+    render_passes,
 };
 #[doc(hidden)]
 #[cfg(feature = "bias-injection")]
