@@ -169,6 +169,7 @@ pub fn run_one(path: &Path, a: &BenchArgs) -> Result<()> {
         max_depth: a.depth,
         seed: 1,
         threads: a.threads,
+        ..RenderSettings::default()
     };
     let cancel = AtomicBool::new(false);
     let r = render(&scene, &settings, Budget::Spp(a.spp), &cancel, |_| {})
