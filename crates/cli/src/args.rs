@@ -44,7 +44,19 @@ Examples:
   lumis render scenes/cornell-small-light.gltf --integrator bsdf --spp 256 -o bsdf.exr
   lumis render scene.glb --time 60 --width 1920 --height 1080 --exposure 1 -o out.png
   lumis render CornellBox-Sphere.obj --look-from 0,1,3.5 --look-at 0,1,0 --fov 40
-  lumis render scene.toml --ray-budget 2000 --stats-json stats.json --quiet -o out.exr";
+  lumis render scene.toml --ray-budget 2000 --stats-json stats.json --quiet -o out.exr
+  lumis render scene.gltf --spp 1000 --shard 3/8 -o part3.exr   (then lumis merge)
+  lumis render scene.gltf --spp 500 --resume out.exr            (continue a render)";
+
+const MERGE_AFTER_HELP: &str = "\
+The parts must come from the same scene files, settings and lumis version
+(recorded in their EXR headers) and hold disjoint passes; the result is their
+pass-weighted mean, and an .exr result records the union of the passes.
+
+Examples:
+  for k in 0 1 2 3; do lumis render scene.gltf --spp 1000 --shard $k/4 -o part$k.exr; done
+  lumis merge -o final.exr part0.exr part1.exr part2.exr part3.exr
+  lumis merge -o final.png --exposure 1 part*.exr";
 
 const INFO_AFTER_HELP: &str = "\
 Examples:
@@ -70,6 +82,8 @@ pub struct Cli {
     pub command: Command,
 }
 
+// Parsed once per process: the size of the largest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Render a scene to an image (.png or .exr).
@@ -81,6 +95,9 @@ pub enum Command {
     /// Compare an EXR image with a reference EXR of the same size.
     #[command(after_help = DIFF_AFTER_HELP)]
     Diff(DiffArgs),
+    /// Merge partial renders (`lumis render --shard K/N` parts) into one image.
+    #[command(after_help = MERGE_AFTER_HELP)]
+    Merge(MergeArgs),
 }
 
 /// The three estimators.
@@ -104,7 +121,7 @@ impl From<Integrator> for IntegratorKind {
     }
 }
 
-#[derive(Debug, Args)]
+#[derive(Clone, Debug, Args)]
 #[command(group(ArgGroup::new("budget").args(["spp", "time", "ray_budget"]).multiple(false)))]
 pub struct RenderArgs {
     /// Scene file: .gltf, .glb, .obj (with its .mtl) or a .toml manifest.
@@ -112,9 +129,24 @@ pub struct RenderArgs {
     pub scene: PathBuf,
 
     /// Output image; the format follows the extension: .png (8-bit sRGB,
-    /// exposure applied) or .exr (linear float RGB).
-    #[arg(short, long, value_name = "OUT", default_value = "render.png", value_parser = parse_output)]
-    pub output: PathBuf,
+    /// exposure applied) or .exr (linear float RGB, with the passes it
+    /// holds, for `lumis merge` and `--resume`) [default: render.png, or the
+    /// --resume file].
+    #[arg(short, long, value_name = "OUT", value_parser = parse_output)]
+    pub output: Option<PathBuf>,
+
+    /// Render only passes K, K+N, K+2N, ... of this render (0 <= K < N), to
+    /// an .exr partial result for `lumis merge`. With --spp S the shards
+    /// together render passes 0..S; --time and --ray-budget apply to each
+    /// shard on its own.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+
+    /// Continue the render in FILE.exr (same scene and settings): add the
+    /// next passes until the budget is met (--spp is the total; --time and
+    /// --ray-budget are for this run), then write it back to FILE.exr (or -o).
+    #[arg(long, value_name = "FILE.exr", value_parser = parse_exr_path)]
+    pub resume: Option<PathBuf>,
 
     /// Estimator [default: mis, or the manifest's integrator].
     #[arg(long, value_enum)]
@@ -208,6 +240,32 @@ pub struct InfoArgs {
 }
 
 #[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Merged image: .exr (with the union of the passes) or .png.
+    #[arg(short, long, value_name = "OUT", value_parser = parse_output)]
+    pub output: PathBuf,
+    /// Partial renders (.exr written by `lumis render`), disjoint passes of
+    /// one scene and settings.
+    #[arg(value_name = "PART.exr", required = true, num_args = 1..)]
+    pub parts: Vec<PathBuf>,
+    /// Exposure in stops for PNG output.
+    #[arg(long, value_name = "EV", default_value_t = 0.0, value_parser = parse_exposure, allow_hyphen_values = true)]
+    pub exposure: f32,
+    /// No summary line.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// `--shard K/N`: pass indices K, K+N, K+2N, ...
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// K, in 0..N.
+    pub index: u64,
+    /// N ≥ 1.
+    pub count: u64,
+}
+
+#[derive(Debug, Args)]
 pub struct DiffArgs {
     /// Test image (.exr).
     #[arg(value_name = "A.exr")]
@@ -228,6 +286,37 @@ fn parse_output(s: &str) -> Result<PathBuf, String> {
             "'{s}' is not a .png or .exr file name (the format follows the extension)"
         )),
     }
+}
+
+fn parse_exr_path(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    match ImageFormat::from_path(&p) {
+        Some(ImageFormat::Exr) => Ok(p),
+        _ => Err(format!(
+            "'{s}' is not an .exr file name (only EXR renders record their passes)"
+        )),
+    }
+}
+
+/// Largest N of `--shard K/N`.
+pub const MAX_SHARDS: u64 = 1 << 20;
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    let err = || format!("'{s}' is not a shard K/N (integers, 0 <= K < N <= {MAX_SHARDS})");
+    let (k, n) = s.trim().split_once('/').ok_or_else(err)?;
+    let k: u64 = k.trim().parse().map_err(|_| err())?;
+    let n: u64 = n.trim().parse().map_err(|_| err())?;
+    if n == 0 || n > MAX_SHARDS {
+        return Err(format!(
+            "'{s}': the shard count N must be in 1..={MAX_SHARDS}"
+        ));
+    }
+    if k >= n {
+        return Err(format!(
+            "'{s}': the shard index K must be in 0..{n} (shards are numbered from 0)"
+        ));
+    }
+    Ok(Shard { index: k, count: n })
 }
 
 fn parse_positive(s: &str, what: &str, max: f64) -> Result<f64, String> {
@@ -335,5 +424,11 @@ mod tests {
         assert!(parse_seconds("inf").is_err());
         assert!(parse_fov("180").is_err());
         assert!(parse_exposure("-2.5").is_ok());
+        assert_eq!(parse_shard("2/3"), Ok(Shard { index: 2, count: 3 }));
+        assert_eq!(parse_shard("0/1"), Ok(Shard { index: 0, count: 1 }));
+        for bad in ["3/2", "2/2", "0/0", "1", "-1/2", "a/b", "1/2/3"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+        assert!(parse_exr_path("a.exr").is_ok() && parse_exr_path("a.png").is_err());
     }
 }

@@ -6,7 +6,10 @@
 
 mod args;
 mod info;
+mod merge;
 mod render;
+mod resume;
+mod shard;
 
 use std::io::{self, Write};
 use std::panic::{self, AssertUnwindSafe};
@@ -105,6 +108,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Render(a) => render::run(&a),
         Command::Info(a) => info::run(&a),
         Command::Diff(a) => diff(&a),
+        Command::Merge(a) => merge::run(&a),
     }
 }
 

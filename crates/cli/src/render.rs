@@ -260,7 +260,7 @@ fn mrays_per_s(rays: u64, seconds: f64) -> f64 {
 
 /// Fails early, before a long render, if `path` cannot be created: its
 /// directory must exist.
-fn check_writable_target(path: &Path, what: &str) -> Result<()> {
+pub fn check_writable_target(path: &Path, what: &str) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -280,7 +280,8 @@ fn check_writable_target(path: &Path, what: &str) -> Result<()> {
 
 pub fn run(a: &RenderArgs) -> Result<Outcome> {
     check_scene_extension(&a.scene)?;
-    check_writable_target(&a.output, "image")?;
+    let output = crate::resume::output_of(a)?;
+    check_writable_target(&output, "image")?;
     if let Some(p) = &a.stats_json {
         check_writable_target(p, "statistics")?;
     }
@@ -317,6 +318,10 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         threads,
     };
     let (budget, budget_name, budget_value) = budget_of(a, &scene);
+    let plan = crate::resume::plan(a, &scene, &settings, budget, &output)?;
+    let Some(plan) = plan else {
+        return Ok(Outcome::Done); // --resume: nothing left to render
+    };
 
     if INTERRUPTED.load(Ordering::SeqCst) {
         eprintln!("interrupted before the first pass: nothing written");
@@ -328,19 +333,26 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
     // (from the progress callback), so the first Ctrl-C lets the pass in
     // progress finish instead of leaving some tiles a sample ahead.
     let stop = AtomicBool::new(false);
-    let result: RenderResult = lumis_integrators::render(&scene, &settings, budget, &stop, |p| {
-        let secs = p.elapsed.as_secs_f64();
-        pb.set_position((p.fraction.clamp(0.0, 1.0) * 1000.0) as u64);
-        pb.set_message(format!(
-            "pass {} | {} spp | {:.1} Mrays/s",
-            p.passes,
-            p.spp,
-            mrays_per_s(p.counts.total(), secs)
-        ));
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            stop.store(true, Ordering::SeqCst);
-        }
-    })
+    let result: RenderResult = lumis_integrators::render_passes(
+        &scene,
+        &settings,
+        plan.budget,
+        plan.indices(),
+        &stop,
+        |p| {
+            let secs = p.elapsed.as_secs_f64();
+            pb.set_position((p.fraction.clamp(0.0, 1.0) * 1000.0) as u64);
+            pb.set_message(format!(
+                "pass {} | {} spp | {:.1} Mrays/s",
+                p.passes,
+                p.spp,
+                mrays_per_s(p.counts.total(), secs)
+            ));
+            if INTERRUPTED.load(Ordering::SeqCst) {
+                stop.store(true, Ordering::SeqCst);
+            }
+        },
+    )
     .with_context(|| format!("cannot render {}", a.scene.display()))?;
     pb.finish_and_clear();
 
@@ -350,7 +362,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         return Ok(Outcome::Interrupted);
     }
 
-    lumis_cli::write_image(&a.output, &result.image, a.exposure)?;
+    plan.write(&output, &result, a.exposure)?;
 
     let seconds = result.elapsed.as_secs_f64();
     let counts = result.counts;
@@ -381,7 +393,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             budget: budget_name,
             budget_value,
             scene: a.scene.display().to_string(),
-            output: a.output.display().to_string(),
+            output: output.display().to_string(),
             camera: scene.camera.name.clone(),
             exposure: a.exposure,
             interrupted,
@@ -394,7 +406,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
     if interrupted {
         eprintln!(
             "interrupted: wrote {} after {} completed pass{} ({} spp, {:.2} s)",
-            a.output.display(),
+            output.display(),
             result.spp,
             if result.spp == 1 { "" } else { "es" },
             result.spp,
@@ -406,7 +418,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         eprintln!(
             "{} spp, {integrator}, {width}x{height} in {seconds:.2} s ({mrays:.1} Mrays/s) -> {}",
             result.spp,
-            a.output.display()
+            output.display()
         );
     }
     Ok(Outcome::Done)
