@@ -21,16 +21,39 @@
 //!    and alias themselves — **only if their own weight is positive**; a
 //!    zero-weight leftover gets threshold 0 and aliases the heaviest entry.
 //!
-//! Sampling picks column `⌊u·n⌋` uniformly and keeps it if the coin is
-//! below its threshold, else takes its alias. The probability of index `i`
-//! is `(q_i + Σ_{j: alias_j = i} (1 − q_j)) / n = w_i / Σw`.
+//! **Exact draws (fixed-point thresholds over a power-of-two table).** The
+//! table has `N = 2^k ≥ n` columns (`n` rounded up to a power of two; the
+//! padding entries have weight 0). A draw takes the column from `k`
+//! uniform *bits* — exactly uniform, probability `1/N` — and a 32-bit
+//! integer coin `c` from independent bits; it keeps the column iff
+//! `c < t`, with the column's threshold `t` a multiple of `2^(32−r)`, so
+//! that `P(keep) = t / 2^32` **exactly** whenever the top `r` bits of the
+//! coin are uniform. `r = min(32, 48 − k)`: the two `f32` uniforms of
+//! [`sample`](AliasTable::sample) carry 48 bits together (24 each on the
+//! `2^-24` grid of [`Pcg32::next_f32`](crate::rng::Pcg32::next_f32), or
+//! `⌊u·2^24⌋` of any uniform real), `k` of which pick the column.
+//! [`sample_bits`](AliasTable::sample_bits) takes a `u64` (column = top `k`
+//! bits, coin = the next 32).
 //!
-//! **Zero-weight entries are never returned**: their threshold is exactly 0
-//! (and `coin < 0` is impossible) and every alias points at an entry that
-//! was over-full, hence positive. Likewise any positive entry whose `f32`
-//! probability [`pdf`](AliasTable::pdf) would underflow to 0 is given
-//! threshold 0, so every index that can be returned has `pdf(i) > 0` and an
-//! estimator never divides by zero (the bias is below 1e-38).
+//! Each threshold is rounded to its grid *during* the construction (down or
+//! up, whichever keeps the running sum of rounding errors within half a
+//! step: error diffusion) and the donor is charged the rounded complement,
+//! so round-off never accumulates:
+//! entry `i` is drawn with probability exactly
+//! `P_i = (t_i + Σ_{j: alias_j = i} (2^32 − t_j)) / (N · 2^32)`
+//! (a full column is stored as `t = 0` aliasing itself), and
+//! `|P_i − w_i/Σw| < 2^-r / N` (one step of one column). [`pdf`](AliasTable::pdf) and
+//! [`pdf_f64`](AliasTable::pdf_f64) report `P_i` itself (computed once,
+//! in a linear pass over the columns), so an estimator that divides by the
+//! reported pdf is unbiased to `f64` rounding for any table size up to
+//! 2^32. (The seed's draw `x = u·n`, column `⌊x⌋`, coin `x − ⌊x⌋` from one
+//! `f32` was off by 2.3 % at 2^16 entries and 33 % at 2^20.)
+//!
+//! **Zero-weight entries are never returned**: their threshold is 0
+//! (`c < 0` is impossible) and every alias points at an entry that was
+//! over-full, hence positive. An entry so light that its threshold rounds
+//! to 0 is never returned either, and its reported pdf is exactly 0; every
+//! index that can be returned has `pdf(i) ≥ 2^-16 / N > 0`.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -86,13 +109,42 @@ impl fmt::Display for AliasError {
 
 impl std::error::Error for AliasError {}
 
-/// One column of the table: keep the column's own index if the coin is
-/// below `threshold`, otherwise take `alias`. 8 bytes, so a sample touches
-/// one cache line.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Σ x with Neumaier's compensated summation (error ≈ 2ε·Σ|x|, independent
+/// of the count).
+fn neumaier_sum(xs: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut comp) = (0.0f64, 0.0f64);
+    for x in xs {
+        let t = sum + x;
+        comp += if sum.abs() >= x.abs() {
+            (sum - t) + x
+        } else {
+            (x - t) + sum
+        };
+        sum = t;
+    }
+    sum + comp
+}
+
+/// One column of the table: keep the column's own index if the 32-bit coin
+/// is below `threshold`, otherwise take `alias`. 8 bytes, so a sample
+/// touches one cache line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Bin {
-    threshold: f32,
+    threshold: u32,
     alias: u32,
+}
+
+/// `2^32` as `f64`: one column's worth of coin values.
+const COIN_RANGE: f64 = 4_294_967_296.0;
+/// `2^24`: resolution of an `f32` uniform on `[0, 1)`.
+const F32_GRID: f64 = 16_777_216.0;
+
+/// `⌊u · 2^24⌋` clamped to `0..2^24`: the 24 uniform bits of an `f32`
+/// uniform (exact on the `2^-24` grid; NaN and negatives map to 0).
+#[inline]
+fn bits24(u: f32) -> u32 {
+    // `as` saturates (NaN → 0), the min covers u ≥ 1.
+    ((f64::from(u) * F32_GRID) as u32).min((1 << 24) - 1)
 }
 
 /// A discrete distribution over `0..len()` with probability `w_i / Σw`,
@@ -111,10 +163,16 @@ struct Bin {
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct AliasTable {
+    /// `N = 2^k ≥ n` columns.
     bins: Vec<Bin>,
-    /// `w_i / Σw` in `f64`.
+    /// The exact selection probability `P_i` of each of the `n` entries
+    /// (see the module docs), in `f64`.
     prob: Vec<f64>,
     total: f64,
+    /// `k = log2 N`.
+    log2_cols: u32,
+    /// `r`: thresholds are multiples of `2^(32 − r)`.
+    coin_bits: u32,
 }
 
 impl AliasTable {
@@ -150,32 +208,33 @@ impl AliasTable {
         if max_w == 0.0 {
             return Err(AliasError::AllZero);
         }
+        let cols = n.next_power_of_two();
+        let log2_cols = cols.trailing_zeros();
+        let coin_bits = 32.min(48 - log2_cols);
+        // Threshold grid: multiples of 2^(32 − r) coin values.
+        let step = f64::from(1u32 << (32 - coin_bits));
 
         // Scale by the largest weight first: the scaled sum lies in [1, n],
         // so it cannot overflow even when the raw sum would.
-        let scaled_sum: f64 = weights.iter().map(|&w| w / max_w).sum();
+        // Compensated (Neumaier) sum: a naive sum's relative error grows
+        // like n·ε, which, times q·2^32, would exceed a threshold step
+        // for heavy entries of large tables.
+        let scaled_sum = neumaier_sum(weights.iter().map(|&w| w / max_w));
         let total = scaled_sum * max_w; // may be +inf for weights near f64::MAX
-        // `w > 0` test maps −0.0 to +0.0: its sign bit would sort it as the
-        // largest key below.
-        let prob: Vec<f64> = weights
-            .iter()
-            .map(|&w| {
-                if w > 0.0 {
-                    (w / max_w) / scaled_sum
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let nf = n as f64;
+        let nf = cols as f64;
+        // q_i = N · w_i / Σw. The `w > 0` test maps −0.0 to +0.0: its sign
+        // bit would sort it as the largest key below. Padding columns
+        // (i ≥ n) have q = 0.
+        let q_of = |i: usize| -> f64 {
+            match weights.get(i) {
+                Some(&w) if w > 0.0 => (w / max_w) / scaled_sum * nf,
+                _ => 0.0,
+            }
+        };
         // Sort by q (non-negative, so the IEEE bit pattern orders like the
         // value), ties by index. The key carries q itself, so the pairing
         // loop never reads a q array at random positions.
-        let mut order: Vec<(u64, u32)> = prob
-            .iter()
-            .enumerate()
-            .map(|(i, &p)| ((p * nf).to_bits(), i as u32))
-            .collect();
+        let mut order: Vec<(u64, u32)> = (0..cols).map(|i| (q_of(i).to_bits(), i as u32)).collect();
         order.sort_unstable();
         let split = order.partition_point(|&(bits, _)| f64::from_bits(bits) < 1.0);
         // Entries never touched are consumed straight from the sorted array
@@ -183,17 +242,19 @@ impl AliasTable {
         // whose remainder changed go through a heap to be re-ranked. Same
         // pairing as one heap per class, at a fraction of the cost.
         let mut next_small = 0usize; // order[next_small..split] untouched under-full
-        let mut next_large = n; // order[split..next_large] untouched over-full
+        let mut next_large = cols; // order[split..next_large] untouched over-full
         let mut small_heap: BinaryHeap<Reverse<(u64, u32)>> = BinaryHeap::new();
         let mut large_heap: BinaryHeap<(u64, u32)> = BinaryHeap::new();
 
-        // NaN threshold marks a column not yet assigned.
+        // `alias == u32::MAX` marks a column not yet assigned.
+        const UNSET: u32 = u32::MAX;
+        let mut carry = 0.0f64; // Σ (rounded − exact) thresholds so far, in steps
         let mut bins = vec![
             Bin {
-                threshold: f32::NAN,
-                alias: 0
+                threshold: 0,
+                alias: UNSET
             };
-            n
+            cols
         ];
         loop {
             // Smallest under-full entry.
@@ -218,62 +279,102 @@ impl AliasTable {
             };
             let (Some((qs, s)), Some((ql, l))) = (s, l) else {
                 // One class is exhausted; what remains is full up to
-                // round-off and handled below.
+                // round-off and handled below. (A lone entry drawn from
+                // the other class is left unassigned too.)
                 break;
             };
             let (qs, ql) = (f64::from_bits(qs), f64::from_bits(ql));
-            bins[s as usize] = Bin {
-                threshold: qs as f32,
-                alias: l,
+            // Round q_s to the threshold grid now, and charge the donor
+            // exactly the rounded complement, so that the only error in
+            // any entry's mass is the rounding of its own final threshold.
+            // Error diffusion: floor or ceil, whichever keeps the running
+            // sum of rounding errors `carry` within half a step, so that
+            // the entries left over at the end (which absorb it) are off by
+            // at most half a step too.
+            let x = qs * COIN_RANGE / step;
+            let t_steps = if x.floor() - x + carry >= -0.5 {
+                x.floor()
+            } else {
+                x.ceil()
             };
-            // Donate 1 − q_s; (q_l − 1) + q_s loses less precision than
-            // q_l − (1 − q_s) when q_s is tiny. Clamp round-off below 0 so
+            carry += t_steps - x;
+            let t = t_steps * step;
+            bins[s as usize] = if t >= COIN_RANGE {
+                // Full up to the grid: keep always (stored as self-alias).
+                Bin {
+                    threshold: 0,
+                    alias: s,
+                }
+            } else {
+                Bin {
+                    threshold: t as u32,
+                    alias: l,
+                }
+            };
+            let kept = t.min(COIN_RANGE) / COIN_RANGE; // exact in f64
+            // Donate 1 − kept; (q_l − 1) + kept loses less precision than
+            // q_l − (1 − kept) when kept is tiny. Clamp round-off below 0 so
             // the key stays a valid non-negative bit pattern.
-            let rest = ((ql - 1.0) + qs).max(0.0);
+            let rest = ((ql - 1.0) + kept).max(0.0);
             if rest < 1.0 {
                 small_heap.push(Reverse((rest.to_bits(), l)));
             } else {
                 large_heap.push((rest.to_bits(), l));
             }
         }
-        // Leftovers: full up to round-off.
+        // Leftovers: full up to round-off. A zero-weight leftover (only
+        // possible through round-off) never keeps its column.
         for (i, bin) in bins.iter_mut().enumerate() {
-            if bin.threshold.is_nan() {
-                *bin = if weights[i] > 0.0 {
+            if bin.alias == UNSET {
+                *bin = if weights.get(i).is_some_and(|&w| w > 0.0) {
                     Bin {
-                        threshold: 1.0,
+                        threshold: 0,
                         alias: i as u32,
                     }
                 } else {
                     Bin {
-                        threshold: 0.0,
+                        threshold: 0,
                         alias: max_i as u32,
                     }
                 };
             }
-        }
-        // Guarantee: only positive-probability entries are ever returned.
-        for (i, bin) in bins.iter_mut().enumerate() {
-            if weights[i] == 0.0 || (prob[i] as f32) == 0.0 {
-                bin.threshold = 0.0;
-            }
             debug_assert!(weights[bin.alias as usize] > 0.0);
+            debug_assert!(weights.get(i).is_some_and(|&w| w > 0.0) || bin.threshold == 0);
         }
-        Ok(Self { bins, prob, total })
+        // The exact probability of each entry, from the columns.
+        let mut prob = vec![0.0f64; n];
+        for (i, bin) in bins.iter().enumerate() {
+            let t = f64::from(bin.threshold);
+            if t > 0.0 {
+                prob[i] += t;
+            }
+            prob[bin.alias as usize] += COIN_RANGE - t;
+        }
+        let scale = 1.0 / (nf * COIN_RANGE);
+        for p in &mut prob {
+            *p *= scale;
+        }
+        Ok(Self {
+            bins,
+            prob,
+            total,
+            log2_cols,
+            coin_bits,
+        })
     }
 
     /// Number of entries `n`.
     #[inline]
     #[must_use]
     pub fn len(&self) -> usize {
-        self.bins.len()
+        self.prob.len()
     }
 
     /// Always `false`: a table cannot be built from no weights.
     #[inline]
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.bins.is_empty()
+        self.prob.is_empty()
     }
 
     /// Sum of the weights the table was built from, `Σw` (computed as
@@ -284,68 +385,123 @@ impl AliasTable {
         self.total
     }
 
-    /// Probability of index `i`, `w_i / Σw`, as `f32` (0 out of range).
+    /// Probability `P_i` with which the draws return index `i` (equal to
+    /// `w_i / Σw` within `2^-r/N`, see the module docs), as `f32`
+    /// (0 out of range).
     #[inline]
     #[must_use]
     pub fn pdf(&self, i: usize) -> f32 {
         self.prob.get(i).map_or(0.0, |&p| p as f32)
     }
 
-    /// Probability of index `i`, `w_i / Σw`, in full `f64` precision
-    /// (0 out of range).
+    /// Probability `P_i` of index `i` in full `f64` precision (0 out of
+    /// range).
     #[inline]
     #[must_use]
     pub fn pdf_f64(&self, i: usize) -> f64 {
         self.prob.get(i).copied().unwrap_or(0.0)
     }
 
+    /// Number of columns `N = 2^k` (`len()` rounded up to a power of two).
     #[inline]
-    fn column(&self, u: f64) -> (usize, f64) {
-        // f64 so that u·n is exact for n < 2^29 and cannot round up to n;
-        // the clamp covers u ≥ 1 (and NaN, which `as` maps to 0).
-        let x = u * self.bins.len() as f64;
-        let col = (x as usize).min(self.bins.len() - 1);
-        (col, x - col as f64)
+    #[must_use]
+    pub fn columns(&self) -> usize {
+        self.bins.len()
     }
 
-    /// Samples an index with probability `w_i / Σw` from two independent
-    /// uniforms in `[0, 1)`: `u_column` picks the column, `u_coin` decides
-    /// between it and its alias. Any input, even outside `[0, 1)`, returns an
-    /// index in range with positive weight.
+    /// `r`: how many leading bits of the 32-bit coin the thresholds use
+    /// (`min(32, 48 − k)`); every threshold is a multiple of `2^(32 − r)`.
+    #[inline]
+    #[must_use]
+    pub fn coin_bits(&self) -> u32 {
+        self.coin_bits
+    }
+
+    /// Column `c` as `(threshold, alias)`: a draw landing in column `c`
+    /// returns `c` if its 32-bit coin is `< threshold`, else `alias`
+    /// (`None` out of range). For tests and diagnostics.
+    #[inline]
+    #[must_use]
+    pub fn column(&self, c: usize) -> Option<(u32, u32)> {
+        self.bins.get(c).map(|b| (b.threshold, b.alias))
+    }
+
+    #[inline]
+    fn pick(&self, col: usize, coin: u32) -> usize {
+        let bin = self.bins[col];
+        if coin < bin.threshold {
+            col
+        } else {
+            bin.alias as usize
+        }
+    }
+
+    /// Exact draw from 64 uniform bits: the column is the top `k` bits of
+    /// `x`, the coin the next 32. Returns `i` with probability exactly
+    /// [`pdf_f64`](Self::pdf_f64)`(i)` when `x` is uniform (it suffices
+    /// that its top `k + r` bits are), for any table size.
+    #[inline]
+    #[must_use]
+    pub fn sample_bits(&self, x: u64) -> usize {
+        let k = self.log2_cols;
+        let col = x.checked_shr(64 - k).unwrap_or(0) as usize;
+        let coin = ((x << k) >> 32) as u32;
+        self.pick(col, coin)
+    }
+
+    /// Samples an index from two independent uniforms in `[0, 1)`, with
+    /// probability exactly [`pdf_f64`](Self::pdf_f64)`(i)` (`≈ w_i / Σw`)
+    /// for any table size up to 2^32.
+    ///
+    /// Each uniform gives 24 bits, `a = ⌊u_column·2^24⌋`, `b = ⌊u_coin·2^24⌋`;
+    /// the column is the top `k` bits of the 48-bit string `a‖b`; the coin's
+    /// leading bits are `b` followed by `a`'s bits left over below the column
+    /// (for `k ≤ 24`), or the bits of `b` below the column (for `k > 24`):
+    /// `r` uniform bits, which is all a threshold uses. Any input, even outside
+    /// `[0, 1)` or NaN, returns an index in range with positive weight.
     #[inline]
     #[must_use]
     pub fn sample(&self, u_column: f32, u_coin: f32) -> usize {
-        let (col, _) = self.column(f64::from(u_column));
-        let bin = self.bins[col];
-        if u_coin < bin.threshold {
-            col
+        let (a, b) = (bits24(u_column), bits24(u_coin));
+        let k = self.log2_cols;
+        let (col, coin) = if k <= 24 {
+            let rest = 24 - k; // bits of `a` below the column
+            let low = a & ((1u32 << rest) - 1);
+            let extra = if rest >= 8 {
+                low >> (rest - 8)
+            } else {
+                low << (8 - rest)
+            };
+            ((a >> rest) as usize, (b << 8) | extra)
         } else {
-            bin.alias as usize
-        }
+            let rest = 48 - k; // bits of `b` below the column
+            let col = ((a as usize) << (k - 24)) | (b >> rest) as usize;
+            let low = b & ((1u32 << rest) - 1);
+            (col, low << (32 - rest))
+        };
+        self.pick(col, coin)
     }
 
-    /// Samples an index with probability `w_i / Σw` from a single uniform
-    /// `u ∈ [0, 1)`: `x = u·n` (in `f64`, exact for `n < 2^29`); the column
-    /// is `⌊x⌋` and the remainder `x − ⌊x⌋` serves as the coin.
+    /// Samples an index from a single uniform `u ∈ [0, 1)`: the column is
+    /// the top `k` of its 24 bits and the coin the remaining `24 − k`.
     ///
-    /// The column only needs `⌈log₂ n⌉` bits of `u`; a uniform `f32` from
-    /// [`Pcg32::next_f32`](crate::rng::Pcg32::next_f32) carries 24, so the
-    /// coin keeps `24 − ⌈log₂ n⌉` bits and each column's split is quantised
-    /// to steps of `n·2⁻²⁴`. That is negligible for small tables (n ≤ 256
-    /// leaves ≥ 16 bits), but for `n > 2^16` fewer than 8 bits remain and the
-    /// probabilities are visibly quantised: **use [`sample`](Self::sample)
-    /// with two uniforms for n > 2^16** (and preferably above 2^12). The
-    /// result is always in range and never a zero-weight entry.
+    /// **Not exact for tables of more than a few entries**: the coin has
+    /// only `24 − k` bits, so each column's split is quantised to steps of
+    /// `2^(k−24)` (about `n·2⁻²⁴` relative). A single `f32` cannot carry an
+    /// exact draw; use [`sample`](Self::sample) (two uniforms) or
+    /// [`sample_bits`](Self::sample_bits), which are exact for any size.
+    /// Kept for callers with tiny tables. The result is always in range and
+    /// never a zero-weight entry.
     #[inline]
     #[must_use]
     pub fn sample_one(&self, u: f32) -> usize {
-        let (col, coin) = self.column(f64::from(u));
-        let bin = self.bins[col];
-        if coin < f64::from(bin.threshold) {
-            col
-        } else {
-            bin.alias as usize
-        }
+        let a = bits24(u);
+        let k = self.log2_cols.min(24);
+        let rest = 24 - k;
+        let col = ((a >> rest) as usize).min(self.bins.len() - 1);
+        let low = a & ((1u32 << rest) - 1);
+        let coin = if rest == 0 { 0 } else { low << (32 - rest) };
+        self.pick(col, coin)
     }
 
     /// [`sample`](Self::sample) together with the probability of the

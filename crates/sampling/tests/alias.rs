@@ -165,11 +165,12 @@ fn biased_samplers_are_rejected() {
 /// chi-square test.
 fn implied_distribution(table: &AliasTable) -> Vec<f64> {
     let n = table.len();
+    let cols = table.columns();
     let grid = 1u32 << 24;
     let coin = |k: u32| k as f32 / grid as f32;
-    let mut p = vec![0.0f64; n];
-    for c in 0..n {
-        let u_col = ((c as f64 + 0.5) / n as f64) as f32;
+    let mut p = vec![0.0f64; cols];
+    for c in 0..cols {
+        let u_col = ((c as f64 + 0.5) / cols as f64) as f32;
         // Smallest k with sample != c (grid if none).
         let (mut lo, mut hi) = (0u32, grid);
         while lo < hi {
@@ -181,15 +182,18 @@ fn implied_distribution(table: &AliasTable) -> Vec<f64> {
             }
         }
         let keep = f64::from(lo) / f64::from(grid);
-        p[c] += keep / n as f64;
+        p[c] += keep / cols as f64;
         if lo < grid {
             let alias = table.sample(u_col, coin(grid - 1));
             assert_ne!(alias, c);
             // Monotone: once the coin passes the threshold it stays aliased.
             assert_eq!(table.sample(u_col, coin(lo)), alias);
-            p[alias] += (1.0 - keep) / n as f64;
+            p[alias] += (1.0 - keep) / cols as f64;
         }
     }
+    // Padding columns (n..N) are never returned.
+    assert!(p[n..].iter().all(|&x| x == 0.0));
+    p.truncate(n);
     p
 }
 
