@@ -310,6 +310,7 @@ impl Stack {
 }
 
 const ISA_PORTABLE: u8 = 0;
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const ISA_AVX2: u8 = 1;
 
 impl Accel {
