@@ -19,17 +19,25 @@
 //! `lumis-scene` fills it.
 
 #![warn(clippy::all)]
+// `!(x > 0.0)` is deliberate: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
 use lumis_materials::{Material, Rgb};
+use lumis_sampling::spherical_triangle::{
+    bilinear_pdf, cosine_warp_weights, invert_bilinear_sample, invert_spherical_triangle_sample,
+    sample_bilinear, sample_spherical_triangle, triangle_solid_angle,
+};
 use lumis_sampling::triangle::sample_triangle;
 
+pub mod bvh;
 pub mod environment;
 pub mod options;
 pub mod power;
 pub mod punctual;
 
+pub use bvh::{LightBounds, LightBvh};
 pub use environment::Environment;
 pub use options::{LightOptions, LightSampling, LightSelection, ParseLightOptionError};
 pub use power::PowerSelector;
@@ -173,8 +181,21 @@ pub struct LightSampler {
     /// Per triangle of the mesh: its light index, `u32::MAX` for non-emitters.
     light_of_prim: Vec<u32>,
     power_sel: PowerSelector,
+    /// Light BVH over the finite lights.
+    bvh: LightBvh,
+    /// Infinite lights (directional, environment), selected beside the tree.
+    infinite: Vec<u32>,
     num_emissive_triangles: usize,
 }
+
+/// Smallest solid angle (sr) sampled as a spherical triangle; below it the
+/// f32 construction loses accuracy and area sampling is used (pbrt-v4: 3e-4).
+/// Measured: see `threshold_sweep` in lumis-sampling's tests.
+pub const MIN_SPHERICAL_SOLID_ANGLE: f32 = 3e-4;
+/// Largest solid angle (sr) sampled as a spherical triangle; above it (a
+/// triangle filling nearly a hemisphere) Arvo's construction is unstable
+/// (pbrt-v4: 6.22).
+pub const MAX_SPHERICAL_SOLID_ANGLE: f32 = 6.22;
 
 impl LightSampler {
     /// An empty sampler: `sample` returns `None`, every pdf is 0.
@@ -212,6 +233,19 @@ impl LightSampler {
             keys.push((object as u64, phi));
         }
         s.power_sel = PowerSelector::build(&keys);
+        let items: Vec<(u32, LightBounds)> = s
+            .lights
+            .iter()
+            .enumerate()
+            .filter_map(|(i, l)| match *l {
+                Light::Triangle { prim } => Some((
+                    i as u32,
+                    LightBounds::triangle(mesh.vertices(prim), s.normal[i], s.power[i] as f32),
+                )),
+                _ => None,
+            })
+            .collect();
+        s.bvh = LightBvh::build(&items, s.lights.len());
         s.pdf_area = vec![0.0; s.lights.len()];
         for (i, l) in s.lights.iter().enumerate() {
             if let Light::Triangle { prim } = *l {
@@ -256,10 +290,64 @@ impl LightSampler {
         })
     }
 
-    /// Probability that light `light` is selected from `sp` under `opts`.
+    /// Probability of choosing an infinite light in BVH selection
+    /// (pbrt-v4: each infinite light weighs as much as the whole tree).
     #[inline]
-    pub fn pmf(&self, _opts: LightOptions, _sp: &ShadingPoint, light: u32) -> f32 {
-        self.power_sel.pmf(light) as f32
+    fn p_infinite(&self) -> f32 {
+        let k = self.infinite.len() as f32;
+        if k == 0.0 {
+            0.0
+        } else {
+            k / (k + if self.bvh.is_empty() { 0.0 } else { 1.0 })
+        }
+    }
+
+    /// Select a light for `sp`: (light index, probability).
+    #[inline]
+    pub fn select(&self, opts: LightOptions, sp: &ShadingPoint, u: Vec2) -> Option<(u32, f32)> {
+        match opts.selection {
+            LightSelection::Power => {
+                let l = self.power_sel.sample(u)?;
+                Some((l, self.power_sel.pmf(l) as f32))
+            }
+            LightSelection::Bvh => {
+                let p_inf = self.p_infinite();
+                if p_inf > 0.0 && u.y < p_inf {
+                    // Infinite lights: uniform among them (u.y rescaled; a
+                    // handful of lights, so the lost bits do not matter).
+                    let k = self.infinite.len();
+                    let i = ((u.y / p_inf * k as f32) as usize).min(k - 1);
+                    return Some((self.infinite[i], p_inf / k as f32));
+                }
+                let (l, pmf) = self.bvh.sample(sp.p, sp.ns, u)?;
+                Some((l, pmf * (1.0 - p_inf)))
+            }
+        }
+    }
+
+    /// Probability that light `light` is selected from `sp` under `opts`
+    /// (what [`LightSampler::select`] reports for it).
+    #[inline]
+    pub fn pmf(&self, opts: LightOptions, sp: &ShadingPoint, light: u32) -> f32 {
+        match opts.selection {
+            LightSelection::Power => self.power_sel.pmf(light) as f32,
+            LightSelection::Bvh => {
+                let p_inf = self.p_infinite();
+                if self
+                    .lights
+                    .get(light as usize)
+                    .is_some_and(Light::is_infinite)
+                {
+                    return p_inf / self.infinite.len() as f32;
+                }
+                self.bvh.pmf(sp.p, sp.ns, light) * (1.0 - p_inf)
+            }
+        }
+    }
+
+    /// The light BVH (built for every scene; used with [`LightSelection::Bvh`]).
+    pub fn bvh(&self) -> &LightBvh {
+        &self.bvh
     }
 
     /// Sample a light from `sp`: `u_sel` selects the light, `u_pt` the point
@@ -275,35 +363,66 @@ impl LightSampler {
         u_sel: Vec2,
         u_pt: Vec2,
     ) -> Option<LightSample> {
-        let light = self.power_sel.sample(u_sel)?;
+        let (light, pmf) = self.select(opts, sp, u_sel)?;
+        if !(pmf > 0.0) {
+            return None;
+        }
         match self.lights.get(light as usize)? {
-            &Light::Triangle { prim } => self.sample_triangle(opts, mesh, sp, light, prim, u_pt),
+            &Light::Triangle { prim } => {
+                self.sample_triangle(opts, mesh, sp, light, prim, pmf, u_pt)
+            }
             // Filled by issue 14 (envpunct).
             _ => None,
         }
     }
 
-    /// Point sampling on triangle light `light` = `prim`.
+    /// Whether a triangle of solid angle `omega` is sampled as a spherical triangle.
     #[inline]
+    fn use_spherical(opts: LightOptions, omega: f32) -> bool {
+        opts.sampling == LightSampling::SolidAngle
+            && (MIN_SPHERICAL_SOLID_ANGLE..=MAX_SPHERICAL_SOLID_ANGLE).contains(&omega)
+    }
+
+    /// Point sampling on triangle light `light` = `prim`, selected with
+    /// probability `pmf`: uniform by area (p_ω = pmf · d² / (A |cos θ_y|)),
+    /// or uniform over the spherical triangle, cosine-warped for non-delta
+    /// receivers (p_ω = pmf · bilinear_pdf(u) / Ω).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn sample_triangle(
         &self,
-        _opts: LightOptions,
+        opts: LightOptions,
         mesh: &TriangleMesh,
         sp: &ShadingPoint,
         light: u32,
         prim: u32,
+        pmf: f32,
         u_pt: Vec2,
     ) -> Option<LightSample> {
         if prim as usize >= mesh.triangles.len() {
             return None;
         }
-        let pdf_area = *self.pdf_area.get(light as usize)?;
-        if !(pdf_area > 0.0) {
-            return None;
-        }
         let n = self.normal[light as usize];
-        let [p0, p1, p2] = mesh.vertices(prim);
-        let (_, bary) = sample_triangle(p0, p1, p2, u_pt);
+        let v = mesh.vertices(prim);
+        let omega = if opts.sampling == LightSampling::SolidAngle {
+            triangle_solid_angle(v, sp.p)
+        } else {
+            0.0
+        };
+        let spherical = Self::use_spherical(opts, omega);
+        let (bary, dir_pdf) = if spherical {
+            let (u, warp_pdf) = if sp.cos_warp && sp.ns != Vec3::ZERO {
+                let w = cosine_warp_weights(v, sp.p, sp.ns);
+                let u = sample_bilinear(u_pt, w);
+                (u, bilinear_pdf(u, w))
+            } else {
+                (u_pt, 1.0)
+            };
+            let (bary, _) = sample_spherical_triangle(v, sp.p, u)?;
+            (bary, warp_pdf / omega)
+        } else {
+            (sample_triangle(v[0], v[1], v[2], u_pt).1, 0.0)
+        };
         let (p, p_error) = mesh.point_and_error(prim, bary);
         let d = p - sp.p;
         let dist_sq = d.length_squared();
@@ -312,9 +431,18 @@ impl LightSampler {
         }
         let dist = dist_sq.sqrt();
         let wi = d / dist;
-        let abs_cos_y = wi.dot(n).abs(); // two-sided emitter
-        // p_ω = p_A · d² / |cos θ_y| (dω = |cos θ_y| dA / d²).
-        let pdf = pdf_area * dist_sq / abs_cos_y;
+        let pdf = if spherical {
+            pmf * dir_pdf
+        } else {
+            let abs_cos_y = wi.dot(n).abs(); // two-sided emitter
+            // p_ω = p_A · d² / |cos θ_y| (dω = |cos θ_y| dA / d²); with power
+            // selection p_A is the seed's stored p_obj · p_tri / A.
+            let pdf_area = match opts.selection {
+                LightSelection::Power => self.pdf_area[light as usize],
+                LightSelection::Bvh => pmf / mesh.area(prim),
+            };
+            pdf_area * dist_sq / abs_cos_y
+        };
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
@@ -338,8 +466,8 @@ impl LightSampler {
     #[inline]
     pub fn pdf_triangle_hit(
         &self,
-        _opts: LightOptions,
-        _mesh: &TriangleMesh,
+        opts: LightOptions,
+        mesh: &TriangleMesh,
         sp: &ShadingPoint,
         prim: u32,
         p_hit: Vec3,
@@ -347,15 +475,47 @@ impl LightSampler {
         let Some(light) = self.light_of_prim(prim) else {
             return 0.0;
         };
-        let pdf_area = self.pdf_area[light as usize];
-        if !(pdf_area > 0.0) {
-            return 0.0;
-        }
         let d = p_hit - sp.p;
         let dist_sq = d.length_squared();
-        let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
-        // Exactly grazing gives +∞ (a set of measure zero), left to the caller.
-        let pdf = pdf_area * dist_sq / abs_cos_y;
+        if opts == LightOptions::SEED {
+            // The seed's density, computed exactly as before.
+            let pdf_area = self.pdf_area[light as usize];
+            if !(pdf_area > 0.0) {
+                return 0.0;
+            }
+            let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
+            // Exactly grazing gives +∞ (a set of measure zero), left to the caller.
+            let pdf = pdf_area * dist_sq / abs_cos_y;
+            return if pdf.is_nan() { 0.0 } else { pdf };
+        }
+        let pmf = self.pmf(opts, sp, light);
+        if !(pmf > 0.0) || prim as usize >= mesh.triangles.len() {
+            return 0.0;
+        }
+        let v = mesh.vertices(prim);
+        let omega = if opts.sampling == LightSampling::SolidAngle {
+            triangle_solid_angle(v, sp.p)
+        } else {
+            0.0
+        };
+        let pdf = if Self::use_spherical(opts, omega) {
+            let warp_pdf = if sp.cos_warp && sp.ns != Vec3::ZERO {
+                let wi = d / dist_sq.sqrt();
+                let u = invert_spherical_triangle_sample(v, sp.p, wi);
+                let w = cosine_warp_weights(v, sp.p, sp.ns);
+                bilinear_pdf(invert_bilinear_sample(u, w), w)
+            } else {
+                1.0
+            };
+            pmf * warp_pdf / omega
+        } else {
+            let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
+            let pdf_area = match opts.selection {
+                LightSelection::Power => self.pdf_area[light as usize],
+                LightSelection::Bvh => pmf / mesh.area(prim),
+            };
+            pdf_area * dist_sq / abs_cos_y
+        };
         if pdf.is_nan() { 0.0 } else { pdf }
     }
 

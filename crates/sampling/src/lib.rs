@@ -11,6 +11,7 @@
 //! | [`rng`] | [`Pcg32`], O'Neill's PCG32 with hashed per-sample streams |
 //! | [`alias`] | [`AliasTable`]: O(1) discrete sampling (Walker/Vose) |
 //! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
+//! | [`spherical_triangle`] | uniform spherical-triangle sampling (Arvo), bilinear cosine warp, inverses |
 //! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
 //! | [`measure`] | area ↔ solid-angle density conversions |
 //! | [`mis`] | balance and power heuristics for multiple importance sampling |
@@ -37,6 +38,7 @@ pub mod frame;
 pub mod measure;
 pub mod mis;
 pub mod rng;
+pub mod spherical_triangle;
 pub mod triangle;
 pub mod warp;
 

@@ -1,0 +1,582 @@
+//! Light BVH (Conty Estevez & Kulla 2018, "Importance sampling of many lights
+//! with adaptive tree splitting"; pbrt-v4 §12.6.3 `BVHLightSampler`,
+//! `LightBounds`): a binary tree over the lights' [`LightBounds`] (position
+//! box, normal cone, emission spread, power), descended stochastically from
+//! the root with probabilities proportional to each child's
+//! [`LightBounds::importance`] for the shading point.
+//!
+//! # Density
+//! The probability of a light is the product of the branch probabilities on
+//! its root-to-leaf path. Every light stores that path as a bit trail (bit k
+//! = 1: right child at depth k), so [`LightBvh::pmf`] recomputes it for any
+//! light and point (for MIS) in O(depth), with exactly the arithmetic of
+//! [`LightBvh::sample`].
+//!
+//! # Random numbers (exact selection, PLAN "Exact light selection")
+//! The first branch is decided by `u.x` directly. Rescaling the leftover
+//! fraction for the following branches would lose one bit per level, so
+//! every further branch takes a fresh 24-bit uniform from a SplitMix64
+//! stream seeded by the bits of both `u.x` and `u.y`: each branch is then
+//! taken with its reported probability to f32 rounding at any depth.
+//!
+//! # Two-sided emitters
+//! Triangles emit on both sides, so their normal cone is a cone of lines:
+//! when bounds are merged the axis of a two-sided operand may be flipped to
+//! the side that gives the smaller cone, and importance uses |cos θ_w|.
+
+use glam::{Quat, Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// Bounds of the light a subtree emits (pbrt-v4 `LightBounds`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightBounds {
+    /// Position box, minimum corner.
+    pub lo: Vec3,
+    /// Position box, maximum corner.
+    pub hi: Vec3,
+    /// Unit axis of the normal cone.
+    pub w: Vec3,
+    /// Total power Φ (W), as f32.
+    pub phi: f32,
+    /// cos of the normal cone's half-angle θ_o (−1: every direction).
+    pub cos_theta_o: f32,
+    /// cos of the emission spread θ_e beyond the normal (0 for area lights).
+    pub cos_theta_e: f32,
+    /// Emits on both sides of its normal(s).
+    pub two_sided: bool,
+}
+
+#[inline]
+fn safe_acos(x: f32) -> f32 {
+    x.clamp(-1.0, 1.0).acos()
+}
+
+#[inline]
+fn safe_sqrt(x: f32) -> f32 {
+    x.max(0.0).sqrt()
+}
+
+/// Angle between unit vectors, accurate near 0 and π.
+#[inline]
+fn angle_between(a: Vec3, b: Vec3) -> f32 {
+    if a.dot(b) < 0.0 {
+        PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
+    } else {
+        2.0 * ((b - a).length() / 2.0).min(1.0).asin()
+    }
+}
+
+/// cos(max(0, θ_a − θ_b)) from sines and cosines (pbrt-v4 `cosSubClamped`).
+#[inline]
+fn cos_sub_clamped(sin_a: f32, cos_a: f32, sin_b: f32, cos_b: f32) -> f32 {
+    if cos_a > cos_b {
+        1.0
+    } else {
+        cos_a * cos_b + sin_a * sin_b
+    }
+}
+
+/// sin(max(0, θ_a − θ_b)) (pbrt-v4 `sinSubClamped`).
+#[inline]
+fn sin_sub_clamped(sin_a: f32, cos_a: f32, sin_b: f32, cos_b: f32) -> f32 {
+    if cos_a > cos_b {
+        0.0
+    } else {
+        sin_a * cos_b - cos_a * sin_b
+    }
+}
+
+impl LightBounds {
+    /// A two-sided emitting triangle of power `phi` with unit normal `n`.
+    pub fn triangle(v: [Vec3; 3], n: Vec3, phi: f32) -> LightBounds {
+        LightBounds {
+            lo: v[0].min(v[1]).min(v[2]),
+            hi: v[0].max(v[1]).max(v[2]),
+            w: if n.is_finite() && n != Vec3::ZERO {
+                n
+            } else {
+                Vec3::Z
+            },
+            phi,
+            cos_theta_o: if n.is_finite() && n != Vec3::ZERO {
+                1.0
+            } else {
+                -1.0
+            },
+            cos_theta_e: 0.0, // cos(π/2): Lambertian
+            two_sided: true,
+        }
+    }
+
+    /// An isotropic point light of power `phi` at `p`.
+    pub fn point(p: Vec3, phi: f32) -> LightBounds {
+        LightBounds {
+            lo: p,
+            hi: p,
+            w: Vec3::Z,
+            phi,
+            cos_theta_o: -1.0,
+            cos_theta_e: 0.0,
+            two_sided: false,
+        }
+    }
+
+    /// A spot light at `p` along unit `dir`, full intensity inside the cone
+    /// of cosine `cos_inner`, none outside `cos_outer` (pbrt-v4 `SpotLight::Bounds`).
+    pub fn spot(p: Vec3, dir: Vec3, phi: f32, cos_inner: f32, cos_outer: f32) -> LightBounds {
+        LightBounds {
+            lo: p,
+            hi: p,
+            w: dir,
+            phi,
+            cos_theta_o: cos_inner,
+            cos_theta_e: (safe_acos(cos_outer) - safe_acos(cos_inner)).cos(),
+            two_sided: false,
+        }
+    }
+
+    /// Centroid of the position box.
+    #[inline]
+    pub fn centroid(&self) -> Vec3 {
+        0.5 * (self.lo + self.hi)
+    }
+
+    /// The smallest bounds (in pbrt-v4's cone-union sense) containing both.
+    pub fn union(&self, other: &LightBounds) -> LightBounds {
+        if self.phi <= 0.0 {
+            return *other;
+        }
+        if other.phi <= 0.0 {
+            return *self;
+        }
+        let (mut wa, mut wb) = (self.w, other.w);
+        if wa.dot(wb) < 0.0 {
+            // A two-sided operand's cone is a cone of lines: take the closer axis.
+            if other.two_sided {
+                wb = -wb;
+            } else if self.two_sided {
+                wa = -wa;
+            }
+        }
+        let (w, cos_theta_o) = cone_union(wa, self.cos_theta_o, wb, other.cos_theta_o);
+        LightBounds {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+            w,
+            phi: self.phi + other.phi,
+            cos_theta_o,
+            cos_theta_e: self.cos_theta_e.min(other.cos_theta_e),
+            two_sided: self.two_sided || other.two_sided,
+        }
+    }
+
+    /// Importance of these bounds for a receiver at `p` with unit normal `n`
+    /// (`Vec3::ZERO`: no surface): Φ · cos θ′ / d² · cos θ′_i, where θ′
+    /// bounds the angle between emission and the direction to `p` and θ′_i
+    /// the receiver's incidence angle over the box (pbrt-v4
+    /// `LightBounds::Importance`). Conservative: positive wherever a light in
+    /// the bounds can illuminate `p`.
+    #[inline]
+    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let pc = self.centroid();
+        let diag = self.hi - self.lo;
+        // Clamped squared distance (pbrt-v4: at least half the diagonal's length).
+        let d2 = p.distance_squared(pc).max(diag.length() * 0.5);
+        let wi = (p - pc).normalize_or_zero();
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
+        // Bounding angle θ_b of the box seen from p (its bounding sphere).
+        let r2 = 0.25 * diag.length_squared();
+        let dc2 = p.distance_squared(pc);
+        let cos_b = if dc2 <= r2 || wi == Vec3::ZERO {
+            -1.0
+        } else {
+            safe_sqrt(1.0 - r2 / dc2)
+        };
+        let sin_b = safe_sqrt(1.0 - cos_b * cos_b);
+        // cos θ′ = cos(max(0, θ_w − θ_o − θ_b)).
+        let sin_o = safe_sqrt(1.0 - self.cos_theta_o * self.cos_theta_o);
+        let cos_x = cos_sub_clamped(sin_w, cos_w, sin_o, self.cos_theta_o);
+        let sin_x = sin_sub_clamped(sin_w, cos_w, sin_o, self.cos_theta_o);
+        let cos_p = cos_sub_clamped(sin_x, cos_x, sin_b, cos_b);
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        let mut importance = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = wi.dot(n).abs();
+            let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
+            importance *= cos_sub_clamped(sin_i, cos_i, sin_b, cos_b);
+        }
+        if importance.is_finite() {
+            importance.max(0.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// pbrt-v4's orientation measure M_Ω of the cone (θ_o, θ_e), used in the
+    /// surface-area-orientation build cost.
+    fn m_omega(&self) -> f32 {
+        let theta_o = safe_acos(self.cos_theta_o);
+        let theta_e = safe_acos(self.cos_theta_e);
+        let theta_w = (theta_o + theta_e).min(PI);
+        let sin_o = safe_sqrt(1.0 - self.cos_theta_o * self.cos_theta_o);
+        2.0 * PI * (1.0 - self.cos_theta_o)
+            + PI / 2.0
+                * (2.0 * theta_w * sin_o - (theta_o - 2.0 * theta_w).cos() - 2.0 * theta_o * sin_o
+                    + self.cos_theta_o)
+    }
+
+    fn surface_area(&self) -> f32 {
+        let d = (self.hi - self.lo).max(Vec3::ZERO);
+        2.0 * (d.x * d.y + d.y * d.z + d.z * d.x)
+    }
+}
+
+/// Union of the direction cones (a, cos θ_a) and (b, cos θ_b) (pbrt-v4
+/// `DirectionCone Union`): the axis rotated from a towards b.
+fn cone_union(a: Vec3, cos_a: f32, b: Vec3, cos_b: f32) -> (Vec3, f32) {
+    let theta_a = safe_acos(cos_a);
+    let theta_b = safe_acos(cos_b);
+    let theta_d = angle_between(a, b);
+    if (theta_d + theta_b).min(PI) <= theta_a {
+        return (a, cos_a);
+    }
+    if (theta_d + theta_a).min(PI) <= theta_b {
+        return (b, cos_b);
+    }
+    let theta_o = (theta_a + theta_d + theta_b) / 2.0;
+    if theta_o >= PI {
+        return (a, -1.0);
+    }
+    let theta_r = theta_o - theta_a;
+    let wr = a.cross(b);
+    if wr.length_squared() == 0.0 {
+        return (a, -1.0);
+    }
+    let w = (Quat::from_axis_angle(wr.normalize(), theta_r) * a).normalize();
+    // Guard the rounding of the rotation: widen by a hair.
+    (w, (theta_o + 1e-5).min(PI).cos())
+}
+
+/// One node of the flattened tree: the left child follows its parent.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    bounds: LightBounds,
+    /// Leaf: the light index; interior: the index of the right child.
+    child_or_light: u32,
+    is_leaf: bool,
+}
+
+/// The light BVH (see the module documentation).
+#[derive(Clone, Debug, Default)]
+pub struct LightBvh {
+    nodes: Vec<Node>,
+    /// Per light index: its root-to-leaf bit trail, `u64::MAX` if not in the tree.
+    trail: Vec<u64>,
+}
+
+/// Number of buckets of the binned build per axis (pbrt-v4: 12).
+const BUCKETS: usize = 12;
+/// Nodes with at most this many lights are split at the median of the
+/// longest centroid axis instead of by the binned cost (faster, and the
+/// cost hardly matters there).
+const SMALL_NODE: usize = 4;
+/// Depth after which splits are forced to the median (keeps trails < 64 bits).
+const MAX_COST_DEPTH: u32 = 40;
+
+impl LightBvh {
+    /// Build the tree over `(light index, bounds)` pairs (lights with Φ ≤ 0 are
+    /// left out). `num_lights` sizes the trail table. Deterministic: the
+    /// result depends only on the input order and values.
+    pub fn build(items: &[(u32, LightBounds)], num_lights: usize) -> LightBvh {
+        let mut items: Vec<(u32, LightBounds)> = items
+            .iter()
+            .copied()
+            .filter(|(_, b)| b.phi > 0.0 && b.phi.is_finite())
+            .collect();
+        let mut bvh = LightBvh {
+            nodes: Vec::with_capacity(2 * items.len()),
+            trail: vec![u64::MAX; num_lights],
+        };
+        if !items.is_empty() {
+            bvh.build_rec(&mut items, 0, 0);
+        }
+        bvh
+    }
+
+    fn build_rec(
+        &mut self,
+        items: &mut [(u32, LightBounds)],
+        trail: u64,
+        depth: u32,
+    ) -> LightBounds {
+        if items.len() == 1 {
+            let (light, b) = items[0];
+            self.nodes.push(Node {
+                bounds: b,
+                child_or_light: light,
+                is_leaf: true,
+            });
+            if let Some(t) = self.trail.get_mut(light as usize) {
+                *t = trail;
+            }
+            return b;
+        }
+        let mid = split(items, depth);
+        let me = self.nodes.len();
+        self.nodes.push(Node {
+            bounds: items[0].1,
+            child_or_light: 0,
+            is_leaf: false,
+        });
+        let (left, right) = items.split_at_mut(mid);
+        let bl = self.build_rec(left, trail, depth + 1);
+        self.nodes[me].child_or_light = self.nodes.len() as u32;
+        let br = self.build_rec(right, trail | (1u64 << depth), depth + 1);
+        let b = bl.union(&br);
+        self.nodes[me].bounds = b;
+        b
+    }
+
+    /// No light in the tree.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Select a light for the receiver (`p`, unit normal `n` or ZERO): the
+    /// light index and its probability, `None` if every light has zero
+    /// importance there.
+    #[inline]
+    pub fn sample(&self, p: Vec3, n: Vec3, u: Vec2) -> Option<(u32, f32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut stream = Stream::new(u);
+        let mut uc = u.x;
+        let mut pmf = 1.0f32;
+        let mut i = 0usize;
+        loop {
+            let node = &self.nodes[i];
+            if node.is_leaf {
+                if i > 0 || node.bounds.importance(p, n) > 0.0 {
+                    return Some((node.child_or_light, pmf));
+                }
+                return None;
+            }
+            let (l, r) = (i + 1, node.child_or_light as usize);
+            let cl = self.nodes[l].bounds.importance(p, n);
+            let cr = self.nodes[r].bounds.importance(p, n);
+            let total = cl + cr;
+            if !(total > 0.0) {
+                return None;
+            }
+            let pl = cl / total;
+            if uc < pl {
+                pmf *= pl;
+                i = l;
+            } else {
+                pmf *= 1.0 - pl;
+                i = r;
+            }
+            uc = stream.next();
+        }
+    }
+
+    /// The probability with which [`LightBvh::sample`] selects `light` for
+    /// the receiver (`p`, `n`); 0 if it is not in the tree.
+    #[inline]
+    pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {
+        let Some(&trail) = self.trail.get(light as usize) else {
+            return 0.0;
+        };
+        if trail == u64::MAX || self.nodes.is_empty() {
+            return 0.0;
+        }
+        let mut bits = trail;
+        let mut pmf = 1.0f32;
+        let mut i = 0usize;
+        loop {
+            let node = &self.nodes[i];
+            if node.is_leaf {
+                if i > 0 || node.bounds.importance(p, n) > 0.0 {
+                    return pmf;
+                }
+                return 0.0;
+            }
+            let (l, r) = (i + 1, node.child_or_light as usize);
+            let cl = self.nodes[l].bounds.importance(p, n);
+            let cr = self.nodes[r].bounds.importance(p, n);
+            let total = cl + cr;
+            if !(total > 0.0) {
+                return 0.0;
+            }
+            let pl = cl / total;
+            if bits & 1 == 0 {
+                pmf *= pl;
+                i = l;
+            } else {
+                pmf *= 1.0 - pl;
+                i = r;
+            }
+            bits >>= 1;
+        }
+    }
+
+    /// Number of nodes.
+    pub fn num_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Depth of the deepest leaf (0 for a single light).
+    pub fn depth(&self) -> u32 {
+        fn rec(t: &LightBvh, i: usize) -> u32 {
+            let n = &t.nodes[i];
+            if n.is_leaf {
+                0
+            } else {
+                1 + rec(t, i + 1).max(rec(t, n.child_or_light as usize))
+            }
+        }
+        if self.nodes.is_empty() {
+            0
+        } else {
+            rec(self, 0)
+        }
+    }
+}
+
+/// Further 24-bit uniforms for the descent, from the bits of `u` (SplitMix64).
+struct Stream(u64);
+
+impl Stream {
+    #[inline]
+    fn new(u: Vec2) -> Stream {
+        Stream(((u.x.to_bits() as u64) << 32) | u.y.to_bits() as u64)
+    }
+    #[inline]
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    }
+}
+
+/// Partition `items` (≥ 2) and return the split index in 1..len: the
+/// minimum of pbrt-v4's surface-area-orientation cost over 12 buckets per
+/// axis for large nodes; the median of the longest centroid axis for small
+/// ones, deep ones, or when no bucket split exists.
+fn split(items: &mut [(u32, LightBounds)], depth: u32) -> usize {
+    let n = items.len();
+    let (mut clo, mut chi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for (_, b) in items.iter() {
+        let c = b.centroid();
+        clo = clo.min(c);
+        chi = chi.max(c);
+    }
+    let ext = chi - clo;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let median = |items: &mut [(u32, LightBounds)], axis: usize| {
+        let mid = items.len() / 2;
+        items.select_nth_unstable_by(mid, |a, b| {
+            a.1.centroid()[axis]
+                .total_cmp(&b.1.centroid()[axis])
+                .then(a.0.cmp(&b.0))
+        });
+        mid
+    };
+    if n <= SMALL_NODE || depth >= MAX_COST_DEPTH || !(ext.max_element() > 0.0) {
+        return median(items, axis);
+    }
+    // Node bounds (for Kr) as a box.
+    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for (_, b) in items.iter() {
+        lo = lo.min(b.lo);
+        hi = hi.max(b.hi);
+    }
+    let diag = hi - lo;
+    let mut best = (f32::INFINITY, 0usize, 0usize);
+    for dim in 0..3 {
+        if !(ext[dim] > 0.0) {
+            continue;
+        }
+        let bucket_of = |b: &LightBounds| {
+            let t = (b.centroid()[dim] - clo[dim]) / ext[dim];
+            ((t * BUCKETS as f32) as usize).min(BUCKETS - 1)
+        };
+        let mut buckets: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
+        for (_, b) in items.iter() {
+            let k = bucket_of(b);
+            buckets[k] = Some(match &buckets[k] {
+                Some(acc) => acc.union(b),
+                None => *b,
+            });
+        }
+        let kr = diag.max_element() / diag[dim].max(f32::MIN_POSITIVE);
+        let cost = |b: &Option<LightBounds>| {
+            b.map_or(0.0, |b| b.phi * b.m_omega() * kr * b.surface_area())
+        };
+        // Prefix/suffix unions: cost of splitting after bucket i.
+        let mut below: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
+        let mut acc: Option<LightBounds> = None;
+        for i in 0..BUCKETS {
+            if let Some(b) = &buckets[i] {
+                acc = Some(acc.map_or(*b, |a| a.union(b)));
+            }
+            below[i] = acc;
+        }
+        let mut acc: Option<LightBounds> = None;
+        for i in (1..BUCKETS).rev() {
+            if let Some(b) = &buckets[i] {
+                acc = Some(acc.map_or(*b, |a| a.union(b)));
+            }
+            if below[i - 1].is_none() || acc.is_none() {
+                continue;
+            }
+            let c = cost(&below[i - 1]) + cost(&acc);
+            if c < best.0 {
+                best = (c, dim, i);
+            }
+        }
+    }
+    if !best.0.is_finite() {
+        return median(items, axis);
+    }
+    let (_, dim, split_bucket) = best;
+    let (lo_c, ext_d) = (clo[dim], ext[dim]);
+    let in_left = |b: &LightBounds| {
+        let t = (b.centroid()[dim] - lo_c) / ext_d;
+        ((t * BUCKETS as f32) as usize).min(BUCKETS - 1) < split_bucket
+    };
+    // Stable-order partition (deterministic).
+    let mut left: Vec<(u32, LightBounds)> = Vec::with_capacity(n);
+    let mut right: Vec<(u32, LightBounds)> = Vec::with_capacity(n);
+    for it in items.iter() {
+        if in_left(&it.1) {
+            left.push(*it);
+        } else {
+            right.push(*it);
+        }
+    }
+    let mid = left.len();
+    if mid == 0 || mid == n {
+        return median(items, axis);
+    }
+    items[..mid].copy_from_slice(&left);
+    items[mid..].copy_from_slice(&right);
+    mid
+}

@@ -1,0 +1,276 @@
+//! Uniform sampling of the spherical triangle a planar triangle subtends from
+//! a point (Arvo 1995, "Stratified sampling of spherical triangles"; pbrt-v4
+//! §6.5.4 `SampleSphericalTriangle` / `InvertSphericalTriangleSample`), and
+//! pbrt-v4's bilinear warp of the unit square (§A.4.4 `SampleBilinear`,
+//! `BilinearPDF`, `InvertBilinearSample`), used to approximate the
+//! receiver's cosine factor over the triangle.
+//!
+//! Densities:
+//! - [`sample_spherical_triangle`]: uniform in solid angle, p(ω) = 1/Ω with
+//!   Ω the solid angle of the triangle ([`spherical_triangle_area`]).
+//! - [`sample_bilinear`]: on [0,1]², p(x, y) = 4·bilerp(w; x, y) / Σw.
+//! - Composed (warp first, then the spherical map), p(ω) =
+//!   bilinear_pdf(u) / Ω with u = [`invert_spherical_triangle_sample`](ω):
+//!   the spherical map has constant Jacobian Ω from the square.
+
+use glam::{Vec2, Vec3};
+
+/// Largest f32 below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// Angle between two unit vectors, accurate for nearly (anti)parallel ones
+/// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2)).
+#[inline]
+fn angle_between(a: Vec3, b: Vec3) -> f32 {
+    if a.dot(b) < 0.0 {
+        std::f32::consts::PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
+    } else {
+        2.0 * ((b - a).length() / 2.0).min(1.0).asin()
+    }
+}
+
+/// `a·b − c·d` with one rounding less (Kahan's algorithm via FMA).
+#[inline]
+fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let cd = c * d;
+    let err = (-c).mul_add(d, cd);
+    let dop = a.mul_add(b, -cd);
+    dop + err
+}
+
+/// `a·b + c·d` with one rounding less.
+#[inline]
+fn sum_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let cd = c * d;
+    let err = c.mul_add(d, -cd);
+    let sop = a.mul_add(b, cd);
+    sop + err
+}
+
+/// The component of `v` orthogonal to unit `w`, normalised (zero if parallel).
+#[inline]
+fn gram_schmidt(v: Vec3, w: Vec3) -> Vec3 {
+    (v - v.dot(w) * w).normalize_or_zero()
+}
+
+/// Solid angle (sr) of the spherical triangle with unit vertices `a`, `b`,
+/// `c`: Ω = |2·atan2(a·(b×c), 1 + a·b + a·c + b·c)| (Van Oosterom & Strackee
+/// 1983), accurate down to tiny triangles.
+#[inline]
+pub fn spherical_triangle_area(a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    (2.0 * a
+        .dot(b.cross(c))
+        .atan2(1.0 + a.dot(b) + a.dot(c) + b.dot(c)))
+    .abs()
+}
+
+/// Solid angle (sr) that triangle `v` subtends from point `p`.
+#[inline]
+pub fn triangle_solid_angle(v: [Vec3; 3], p: Vec3) -> f32 {
+    spherical_triangle_area(
+        (v[0] - p).normalize_or_zero(),
+        (v[1] - p).normalize_or_zero(),
+        (v[2] - p).normalize_or_zero(),
+    )
+}
+
+/// Sample a direction uniformly over the solid angle triangle `v` subtends
+/// from `p` (Arvo 1995; pbrt-v4 `SampleSphericalTriangle`): `u.x` chooses the
+/// sub-triangle area A′ = u.x·Ω, `u.y` the point along the arc from vertex 1.
+///
+/// Returns the barycentrics `(b0, b1, b2)` of the point the direction hits on
+/// the triangle, and 1/Ω with Ω from the vertex angles (α + β + γ − π; use
+/// [`triangle_solid_angle`] for a density that agrees with the inverse), or
+/// `None` for a degenerate triangle (collinear directions).
+pub fn sample_spherical_triangle(v: [Vec3; 3], p: Vec3, u: Vec2) -> Option<(Vec3, f32)> {
+    let a = (v[0] - p).normalize_or_zero();
+    let b = (v[1] - p).normalize_or_zero();
+    let c = (v[2] - p).normalize_or_zero();
+    let n_ab = a.cross(b);
+    let n_bc = b.cross(c);
+    let n_ca = c.cross(a);
+    if n_ab.length_squared() == 0.0 || n_bc.length_squared() == 0.0 || n_ca.length_squared() == 0.0
+    {
+        return None;
+    }
+    let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
+    // Angles at the vertices (between the great-circle planes).
+    let alpha = angle_between(n_ab, -n_ca);
+    let beta = angle_between(n_bc, -n_ab);
+    let gamma = angle_between(n_ca, -n_bc);
+    // A′ + π, uniform between π and A + π (Arvo's Â, offset by π).
+    let a_pi = alpha + beta + gamma;
+    let ap_pi = std::f32::consts::PI + u.x * (a_pi - std::f32::consts::PI);
+    let area = a_pi - std::f32::consts::PI;
+    let inv_area = if area > 0.0 { 1.0 / area } else { 0.0 };
+    // cos β′ of the vertex c′ on arc a–c that closes the sub-triangle (a, b, c′)
+    // of area A′ (Arvo's s, t with φ = A′ + π − α).
+    let (sin_alpha, cos_alpha) = alpha.sin_cos();
+    let (sin_ap, cos_ap) = ap_pi.sin_cos();
+    let sin_phi = sin_ap * cos_alpha - cos_ap * sin_alpha;
+    let cos_phi = cos_ap * cos_alpha + sin_ap * sin_alpha;
+    let k1 = cos_phi + cos_alpha;
+    let k2 = sin_phi - sin_alpha * a.dot(b);
+    let cos_bp = (k2 + difference_of_products(k2, cos_phi, k1, sin_phi) * cos_alpha)
+        / (sum_of_products(k2, sin_phi, k1, cos_phi) * sin_alpha);
+    // NaN (a triangle that fills nearly a hemisphere) becomes -1 here; the
+    // caller avoids that range by its solid-angle threshold.
+    let cos_bp = if cos_bp.is_nan() {
+        -1.0
+    } else {
+        cos_bp.clamp(-1.0, 1.0)
+    };
+    let sin_bp = (1.0 - cos_bp * cos_bp).max(0.0).sqrt();
+    let cp = cos_bp * a + sin_bp * gram_schmidt(c, a);
+    // A direction on the arc b–c′, uniform in 1 − cos θ from b.
+    let cos_theta = 1.0 - u.y * (1.0 - cp.dot(b));
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let w = cos_theta * b + sin_theta * gram_schmidt(cp, b);
+    // Barycentrics of the ray p + t·w on the triangle (Möller–Trumbore).
+    let e1 = v[1] - v[0];
+    let e2 = v[2] - v[0];
+    let s1 = w.cross(e2);
+    let divisor = s1.dot(e1);
+    if divisor == 0.0 || !divisor.is_finite() {
+        return Some((Vec3::splat(1.0 / 3.0), inv_area));
+    }
+    let inv = 1.0 / divisor;
+    let s = p - v[0];
+    let mut b1 = (s.dot(s1) * inv).clamp(0.0, 1.0);
+    let mut b2 = (w.dot(s.cross(e1)) * inv).clamp(0.0, 1.0);
+    if !(b1.is_finite() && b2.is_finite()) {
+        return Some((Vec3::splat(1.0 / 3.0), inv_area));
+    }
+    if b1 + b2 > 1.0 {
+        let sum = b1 + b2;
+        b1 /= sum;
+        b2 /= sum;
+    }
+    Some((Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2), inv_area))
+}
+
+/// The sample `u` for which [`sample_spherical_triangle`] returns the
+/// direction `w` (unit, towards a point of triangle `v` from `p`); pbrt-v4
+/// `InvertSphericalTriangleSample`. Clamped to [0,1]²; (0.5, 0.5) for
+/// degenerate configurations.
+pub fn invert_spherical_triangle_sample(v: [Vec3; 3], p: Vec3, w: Vec3) -> Vec2 {
+    let a = (v[0] - p).normalize_or_zero();
+    let b = (v[1] - p).normalize_or_zero();
+    let c = (v[2] - p).normalize_or_zero();
+    let n_ab = a.cross(b);
+    let n_bc = b.cross(c);
+    let n_ca = c.cross(a);
+    if n_ab.length_squared() == 0.0 || n_bc.length_squared() == 0.0 || n_ca.length_squared() == 0.0
+    {
+        return Vec2::splat(0.5);
+    }
+    let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
+    let alpha = angle_between(n_ab, -n_ca);
+    let beta = angle_between(n_bc, -n_ab);
+    let gamma = angle_between(n_ca, -n_bc);
+    // c′: where the great circle through b and w meets arc a–c.
+    let mut cp = b.cross(w).cross(c.cross(a)).normalize_or_zero();
+    if cp.dot(a + c) < 0.0 {
+        cp = -cp;
+    }
+    let u0 = if a.dot(cp) > 0.999_998_5 {
+        0.0 // c′ within 0.1° of a: A′ ≈ 0
+    } else {
+        let n_cpb = cp.cross(b);
+        let n_acp = a.cross(cp);
+        if n_cpb.length_squared() == 0.0 || n_acp.length_squared() == 0.0 {
+            return Vec2::splat(0.5);
+        }
+        let (n_cpb, n_acp) = (n_cpb.normalize(), n_acp.normalize());
+        // Area of the sub-triangle (a, b, c′) over the whole area.
+        let ap = alpha + angle_between(n_ab, n_cpb) + angle_between(n_acp, -n_cpb)
+            - std::f32::consts::PI;
+        let area = alpha + beta + gamma - std::f32::consts::PI;
+        ap / area
+    };
+    let u1 = (1.0 - w.dot(b)) / (1.0 - cp.dot(b));
+    let clamp01 = |x: f32| if x.is_nan() { 0.5 } else { x.clamp(0.0, 1.0) };
+    Vec2::new(clamp01(u0), clamp01(u1))
+}
+
+/// Sample x ∈ [0,1) with density ∝ (1 − x)·a + x·b (a, b ≥ 0, not both 0):
+/// p(x) = 2·lerp(x, a, b)/(a + b) (pbrt-v4 `SampleLinear`).
+#[inline]
+pub fn sample_linear(u: f32, a: f32, b: f32) -> f32 {
+    if u == 0.0 && a == 0.0 {
+        return 0.0;
+    }
+    let x = u * (a + b) / (a + ((1.0 - u) * a * a + u * b * b).sqrt());
+    x.min(ONE_MINUS_EPSILON)
+}
+
+/// Density of [`sample_linear`]: 2·lerp(x, a, b)/(a + b) on [0,1], 0 outside.
+#[inline]
+pub fn linear_pdf(x: f32, a: f32, b: f32) -> f32 {
+    if !(0.0..=1.0).contains(&x) {
+        return 0.0;
+    }
+    2.0 * ((1.0 - x) * a + x * b) / (a + b)
+}
+
+/// Inverse of [`sample_linear`]: the CDF x·(a·(2 − x) + b·x)/(a + b).
+#[inline]
+pub fn invert_linear_sample(x: f32, a: f32, b: f32) -> f32 {
+    x * (a * (2.0 - x) + b * x) / (a + b)
+}
+
+/// Sample [0,1)² with density ∝ the bilinear interpolation of the corner
+/// weights `w = [w(0,0), w(1,0), w(0,1), w(1,1)]` (pbrt-v4 `SampleBilinear`):
+/// y from its marginal, then x from its conditional, both linear.
+#[inline]
+pub fn sample_bilinear(u: Vec2, w: [f32; 4]) -> Vec2 {
+    let y = sample_linear(u.y, w[0] + w[1], w[2] + w[3]);
+    let x = sample_linear(
+        u.x,
+        (1.0 - y) * w[0] + y * w[2],
+        (1.0 - y) * w[1] + y * w[3],
+    );
+    Vec2::new(x, y)
+}
+
+/// Density of [`sample_bilinear`]: 4·bilerp(w; p)/Σw on [0,1]², 0 outside
+/// (1 for all-zero weights: then the warp is the identity).
+#[inline]
+pub fn bilinear_pdf(p: Vec2, w: [f32; 4]) -> f32 {
+    if !(0.0..=1.0).contains(&p.x) || !(0.0..=1.0).contains(&p.y) {
+        return 0.0;
+    }
+    let sum = w[0] + w[1] + w[2] + w[3];
+    if sum == 0.0 {
+        return 1.0;
+    }
+    4.0 * ((1.0 - p.x) * (1.0 - p.y) * w[0]
+        + p.x * (1.0 - p.y) * w[1]
+        + (1.0 - p.x) * p.y * w[2]
+        + p.x * p.y * w[3])
+        / sum
+}
+
+/// Inverse of [`sample_bilinear`].
+#[inline]
+pub fn invert_bilinear_sample(p: Vec2, w: [f32; 4]) -> Vec2 {
+    Vec2::new(
+        invert_linear_sample(
+            p.x,
+            (1.0 - p.y) * w[0] + p.y * w[2],
+            (1.0 - p.y) * w[1] + p.y * w[3],
+        ),
+        invert_linear_sample(p.y, w[0] + w[1], w[2] + w[3]),
+    )
+}
+
+/// Corner weights of the cosine warp for triangle `v` seen from `p` with
+/// (unit) normal `n`: |n·ω_i| at the square's corners — (0,0) and (1,0) map
+/// to vertex 1, (0,1) to vertex 0, (1,1) to vertex 2 — floored at 0.01 so
+/// that no direction of the triangle gets zero density (pbrt-v4).
+#[inline]
+pub fn cosine_warp_weights(v: [Vec3; 3], p: Vec3, n: Vec3) -> [f32; 4] {
+    let c = |q: Vec3| n.dot((q - p).normalize_or_zero()).abs().max(0.01);
+    let w1 = c(v[1]);
+    [w1, w1, c(v[0]), c(v[2])]
+}
