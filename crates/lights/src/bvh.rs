@@ -470,6 +470,58 @@ impl Stream {
     }
 }
 
+/// Per-bucket bounds for the build cost, without a cone union per item
+/// (which costs trigonometry): one pass sums power, boxes and axes
+/// (two-sided axes flipped to the bucket's first).
+fn bucket_bounds(
+    items: &[(u32, LightBounds)],
+    bucket_of: &impl Fn(&LightBounds) -> usize,
+) -> [Option<LightBounds>; BUCKETS] {
+    let mut acc: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
+    let mut first_w = [Vec3::ZERO; BUCKETS];
+    let mut count = [0u32; BUCKETS];
+    for (_, b) in items {
+        let k = bucket_of(b);
+        count[k] += 1;
+        match &mut acc[k] {
+            None => {
+                first_w[k] = b.w;
+                acc[k] = Some(LightBounds {
+                    cos_theta_o: 1.0,
+                    ..*b
+                });
+            }
+            Some(a) => {
+                let w = if b.two_sided && b.w.dot(first_w[k]) < 0.0 {
+                    -b.w
+                } else {
+                    b.w
+                };
+                a.lo = a.lo.min(b.lo);
+                a.hi = a.hi.max(b.hi);
+                a.w += w;
+                a.phi += b.phi;
+                a.cos_theta_e = a.cos_theta_e.min(b.cos_theta_e);
+                a.two_sided |= b.two_sided;
+            }
+        }
+    }
+    // The cone's spread from the mean resultant length |Σw|/count: an
+    // estimate for the build cost only (node bounds are exact unions).
+    for (a, &c) in acc.iter_mut().zip(&count) {
+        if let Some(a) = a {
+            let len = a.w.length();
+            a.w = if len > 0.0 { a.w / len } else { Vec3::Z };
+            a.cos_theta_o = if c > 0 {
+                (len / c as f32).min(1.0)
+            } else {
+                1.0
+            };
+        }
+    }
+    acc
+}
+
 /// Partition `items` (≥ 2) and return the split index in 1..len: the
 /// minimum of pbrt-v4's surface-area-orientation cost over 12 buckets per
 /// axis for large nodes; the median of the longest centroid axis for small
@@ -510,22 +562,14 @@ fn split(items: &mut [(u32, LightBounds)], depth: u32) -> usize {
     }
     let diag = hi - lo;
     let mut best = (f32::INFINITY, 0usize, 0usize);
-    for dim in 0..3 {
-        if !(ext[dim] > 0.0) {
-            continue;
-        }
+    // Binned along the longest centroid axis only (pbrt-v4 tries all three;
+    // one axis keeps the build of 1 M lights well under a second).
+    for dim in [axis] {
         let bucket_of = |b: &LightBounds| {
             let t = (b.centroid()[dim] - clo[dim]) / ext[dim];
             ((t * BUCKETS as f32) as usize).min(BUCKETS - 1)
         };
-        let mut buckets: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
-        for (_, b) in items.iter() {
-            let k = bucket_of(b);
-            buckets[k] = Some(match &buckets[k] {
-                Some(acc) => acc.union(b),
-                None => *b,
-            });
-        }
+        let buckets = bucket_bounds(items, &bucket_of);
         let kr = diag.max_element() / diag[dim].max(f32::MIN_POSITIVE);
         let cost = |b: &Option<LightBounds>| {
             b.map_or(0.0, |b| b.phi * b.m_omega() * kr * b.surface_area())

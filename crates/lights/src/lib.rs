@@ -26,8 +26,8 @@ use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
 use lumis_materials::{Material, Rgb};
 use lumis_sampling::spherical_triangle::{
-    bilinear_pdf, cosine_warp_weights, invert_bilinear_sample, invert_spherical_triangle_sample,
-    sample_bilinear, sample_spherical_triangle, triangle_solid_angle,
+    bilinear_pdf, cosine_warp_weights, invert_spherical_triangle_sample, sample_bilinear,
+    sample_spherical_triangle, triangle_solid_angle,
 };
 use lumis_sampling::triangle::sample_triangle;
 
@@ -376,6 +376,20 @@ impl LightSampler {
         }
     }
 
+    /// Solid-angle density of direction `wi` towards triangle `v` (solid
+    /// angle `omega`) under spherical sampling from `sp`: bilinear_pdf(u)/Ω
+    /// with u the inverse of the spherical map, or 1/Ω without the warp.
+    #[inline]
+    fn spherical_pdf(v: [Vec3; 3], sp: &ShadingPoint, wi: Vec3, omega: f32) -> f32 {
+        let warp_pdf = if sp.cos_warp && sp.ns != Vec3::ZERO {
+            let u = invert_spherical_triangle_sample(v, sp.p, wi);
+            bilinear_pdf(u, cosine_warp_weights(v, sp.p, sp.ns))
+        } else {
+            1.0
+        };
+        warp_pdf / omega
+    }
+
     /// Whether a triangle of solid angle `omega` is sampled as a spherical triangle.
     #[inline]
     fn use_spherical(opts: LightOptions, omega: f32) -> bool {
@@ -411,15 +425,13 @@ impl LightSampler {
         };
         let spherical = Self::use_spherical(opts, omega);
         let (bary, dir_pdf) = if spherical {
-            let (u, warp_pdf) = if sp.cos_warp && sp.ns != Vec3::ZERO {
-                let w = cosine_warp_weights(v, sp.p, sp.ns);
-                let u = sample_bilinear(u_pt, w);
-                (u, bilinear_pdf(u, w))
+            let u = if sp.cos_warp && sp.ns != Vec3::ZERO {
+                sample_bilinear(u_pt, cosine_warp_weights(v, sp.p, sp.ns))
             } else {
-                (u_pt, 1.0)
+                u_pt
             };
             let (bary, _) = sample_spherical_triangle(v, sp.p, u)?;
-            (bary, warp_pdf / omega)
+            (bary, 0.0)
         } else {
             (sample_triangle(v[0], v[1], v[2], u_pt).1, 0.0)
         };
@@ -431,8 +443,13 @@ impl LightSampler {
         }
         let dist = dist_sq.sqrt();
         let wi = d / dist;
+        let _ = dir_pdf;
         let pdf = if spherical {
-            pmf * dir_pdf
+            // The density from the final direction, by the same function as
+            // `pdf_triangle_hit`: MIS needs both strategies to use one
+            // density, and the f32 construction's own 1/Ω (from the vertex
+            // angles) drifts from it for small Ω.
+            pmf * Self::spherical_pdf(v, sp, wi, omega)
         } else {
             let abs_cos_y = wi.dot(n).abs(); // two-sided emitter
             // p_ω = p_A · d² / |cos θ_y| (dω = |cos θ_y| dA / d²); with power
@@ -499,15 +516,7 @@ impl LightSampler {
             0.0
         };
         let pdf = if Self::use_spherical(opts, omega) {
-            let warp_pdf = if sp.cos_warp && sp.ns != Vec3::ZERO {
-                let wi = d / dist_sq.sqrt();
-                let u = invert_spherical_triangle_sample(v, sp.p, wi);
-                let w = cosine_warp_weights(v, sp.p, sp.ns);
-                bilinear_pdf(invert_bilinear_sample(u, w), w)
-            } else {
-                1.0
-            };
-            pmf * warp_pdf / omega
+            pmf * Self::spherical_pdf(v, sp, d / dist_sq.sqrt(), omega)
         } else {
             let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
             let pdf_area = match opts.selection {

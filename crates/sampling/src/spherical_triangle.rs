@@ -123,8 +123,11 @@ pub fn sample_spherical_triangle(v: [Vec3; 3], p: Vec3, u: Vec2) -> Option<(Vec3
     let sin_bp = (1.0 - cos_bp * cos_bp).max(0.0).sqrt();
     let cp = cos_bp * a + sin_bp * gram_schmidt(c, a);
     // A direction on the arc b–c′, uniform in 1 − cos θ from b.
-    let cos_theta = 1.0 - u.y * (1.0 - cp.dot(b));
-    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    // 1 − cos θ = u.y (1 − c′·b), with 1 − x·y = |x − y|²/2 for unit vectors
+    // (no cancellation for small triangles), and sin θ = √(x(2 − x)).
+    let one_minus_cos = u.y * 0.5 * (cp - b).length_squared();
+    let cos_theta = 1.0 - one_minus_cos;
+    let sin_theta = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0).sqrt();
     let w = cos_theta * b + sin_theta * gram_schmidt(cp, b);
     // Barycentrics of the ray p + t·w on the triangle (Möller–Trumbore).
     let e1 = v[1] - v[0];
@@ -173,22 +176,12 @@ pub fn invert_spherical_triangle_sample(v: [Vec3; 3], p: Vec3, w: Vec3) -> Vec2 
     if cp.dot(a + c) < 0.0 {
         cp = -cp;
     }
-    let u0 = if a.dot(cp) > 0.999_998_5 {
-        0.0 // c′ within 0.1° of a: A′ ≈ 0
-    } else {
-        let n_cpb = cp.cross(b);
-        let n_acp = a.cross(cp);
-        if n_cpb.length_squared() == 0.0 || n_acp.length_squared() == 0.0 {
-            return Vec2::splat(0.5);
-        }
-        let (n_cpb, n_acp) = (n_cpb.normalize(), n_acp.normalize());
-        // Area of the sub-triangle (a, b, c′) over the whole area.
-        let ap = alpha + angle_between(n_ab, n_cpb) + angle_between(n_acp, -n_cpb)
-            - std::f32::consts::PI;
-        let area = alpha + beta + gamma - std::f32::consts::PI;
-        ap / area
-    };
-    let u1 = (1.0 - w.dot(b)) / (1.0 - cp.dot(b));
+    // u0 = A′/A, the sub-triangle (a, b, c′) over the whole, both by the
+    // atan2 formula, which stays accurate for tiny triangles (pbrt-v4 uses
+    // the vertex angles here and snaps u0 to 0 within 0.1° of a instead).
+    let _ = (alpha, beta, gamma);
+    let u0 = spherical_triangle_area(a, b, cp) / spherical_triangle_area(a, b, c);
+    let u1 = (w - b).length_squared() / (cp - b).length_squared();
     let clamp01 = |x: f32| if x.is_nan() { 0.5 } else { x.clamp(0.0, 1.0) };
     Vec2::new(clamp01(u0), clamp01(u1))
 }
