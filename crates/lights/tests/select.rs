@@ -23,7 +23,7 @@ fn many_lights(n: usize, seed: u64) -> (TriangleMesh, Vec<Material>) {
     for k in 0..4 {
         materials.push(Material {
             emission: Vec3::splat([0.5, 3.0, 20.0, 100.0][k]),
-            ..Material::new(&format!("e{k}"), diffuse)
+            ..Material::new(format!("e{k}"), diffuse)
         });
     }
     for i in 0..n {
