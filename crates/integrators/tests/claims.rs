@@ -6,6 +6,9 @@
 //! 2. huge dim light without walls: BSDF sampling has lower error than NEE;
 //! 3. MIS is never much worse than the better of the two (within 1.5×).
 //!
+//! These are claims about the seed's light sampling (area sampling, power
+//! selection: `LightOptions::SEED`), which lumis keeps beside the new default.
+//!
 //! Errors are the median over several independent renders (fixed seeds) so
 //! the ratios are stable; the margins are wide compared with their spread.
 
@@ -14,7 +17,7 @@ mod common;
 use std::sync::atomic::AtomicBool;
 
 use common::*;
-use lumis_integrators::{Budget, Image, IntegratorKind, render};
+use lumis_integrators::{Budget, Image, IntegratorKind, LightOptions, RenderSettings, render};
 use lumis_scene::Scene;
 
 const SIZE: u32 = 24;
@@ -40,7 +43,10 @@ fn error(scene: &Scene, reference: &Image, kind: IntegratorKind) -> f64 {
     let cancel = AtomicBool::new(false);
     let mut e: Vec<f64> = (0..TRIALS)
         .map(|t| {
-            let s = settings(kind, SIZE, MAX_DEPTH, 100 + t);
+            let s = RenderSettings {
+                light: LightOptions::SEED,
+                ..settings(kind, SIZE, MAX_DEPTH, 100 + t)
+            };
             let r = render(
                 scene,
                 &s,

@@ -196,6 +196,9 @@ pub const MIN_SPHERICAL_SOLID_ANGLE: f32 = 3e-4;
 /// triangle filling nearly a hemisphere) Arvo's construction is unstable
 /// (pbrt-v4: 6.22).
 pub const MAX_SPHERICAL_SOLID_ANGLE: f32 = 6.22;
+/// Points closer to a triangle's plane than this fraction of its longest
+/// edge sample it by area (see `solid_angle_for_sampling`).
+pub const MIN_PLANE_DISTANCE: f32 = 1e-2;
 
 impl LightSampler {
     /// An empty sampler: `sample` returns `None`, every pdf is 0.
@@ -397,6 +400,28 @@ impl LightSampler {
             && (MIN_SPHERICAL_SOLID_ANGLE..=MAX_SPHERICAL_SOLID_ANGLE).contains(&omega)
     }
 
+    /// Solid angle of triangle `v` from `p` for the spherical-sampling
+    /// decision, or 0 (= area sampling) when `p` is within
+    /// [`MIN_PLANE_DISTANCE`] × the longest edge of the triangle's plane:
+    /// there the spherical triangle degenerates towards a lune and the f32
+    /// construction no longer follows its density (measured: an 11% bias of
+    /// MIS on a receiver 1e-5 below a lamp).
+    #[inline]
+    fn solid_angle_for_sampling(opts: LightOptions, v: [Vec3; 3], n: Vec3, p: Vec3) -> f32 {
+        if opts.sampling != LightSampling::SolidAngle {
+            return 0.0;
+        }
+        let edge = (v[1] - v[0])
+            .length_squared()
+            .max((v[2] - v[1]).length_squared())
+            .max((v[0] - v[2]).length_squared());
+        let h = n.dot(p - v[0]);
+        if h * h < MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge {
+            return 0.0;
+        }
+        triangle_solid_angle(v, p)
+    }
+
     /// Point sampling on triangle light `light` = `prim`, selected with
     /// probability `pmf`: uniform by area (p_ω = pmf · d² / (A |cos θ_y|)),
     /// or uniform over the spherical triangle, cosine-warped for non-delta
@@ -418,11 +443,7 @@ impl LightSampler {
         }
         let n = self.normal[light as usize];
         let v = mesh.vertices(prim);
-        let omega = if opts.sampling == LightSampling::SolidAngle {
-            triangle_solid_angle(v, sp.p)
-        } else {
-            0.0
-        };
+        let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
         let spherical = Self::use_spherical(opts, omega);
         let (bary, dir_pdf) = if spherical {
             let u = if sp.cos_warp && sp.ns != Vec3::ZERO {
@@ -510,11 +531,7 @@ impl LightSampler {
             return 0.0;
         }
         let v = mesh.vertices(prim);
-        let omega = if opts.sampling == LightSampling::SolidAngle {
-            triangle_solid_angle(v, sp.p)
-        } else {
-            0.0
-        };
+        let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
         let pdf = if Self::use_spherical(opts, omega) {
             pmf * Self::spherical_pdf(v, sp, d / dist_sq.sqrt(), omega)
         } else {
