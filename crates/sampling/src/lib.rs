@@ -13,6 +13,7 @@
 //! | [`alias`] | [`AliasTable`]: O(1) discrete sampling (Walker/Vose) |
 //! | [`distribution2d`] | piecewise-constant 1D/2D densities by CDF inversion (pbrt-v4 `PiecewiseConstant2D`) |
 //! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
+//! | [`spherical_triangle`] | uniform spherical-triangle sampling (Arvo), bilinear cosine warp, inverses |
 //! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
 //! | [`measure`] | area ↔ solid-angle density conversions |
 //! | [`mis`] | balance and power heuristics for multiple importance sampling |
@@ -41,6 +42,7 @@ pub mod measure;
 pub mod mis;
 pub mod rng;
 pub mod sampler;
+pub mod spherical_triangle;
 pub mod triangle;
 pub mod warp;
 
