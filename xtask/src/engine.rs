@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::{Context, Result, anyhow};
-use lumis_integrators::{Budget, IntegratorKind, RenderSettings, render};
+use lumis_integrators::{Budget, IntegratorKind, RenderSettings, SamplerKind, render};
 use lumis_scene::{LoadOptions, Scene};
 
 use crate::imageio::Img;
@@ -18,8 +18,22 @@ pub const INTEGRATORS: [IntegratorKind; 3] = IntegratorKind::ALL;
 /// Path length of every xtask render unless the scene says otherwise.
 pub const DEFAULT_MAX_DEPTH: u32 = 8;
 
+/// The samplers compared, in report order: the default first (its runs keep
+/// the plain integrator names, and so the baseline's keys).
+pub const SAMPLERS: [SamplerKind; 2] = [SamplerKind::Sobol, SamplerKind::Independent];
+
 pub fn integrator_name(kind: IntegratorKind) -> &'static str {
     kind.name()
+}
+
+/// Name of one configuration in the report and the baseline: `mis` for the
+/// default sampler, `mis-independent` for another.
+pub fn run_name(kind: IntegratorKind, sampler: SamplerKind) -> String {
+    if sampler == SamplerKind::default() {
+        kind.name().to_string()
+    } else {
+        format!("{}-{}", kind.name(), sampler.name())
+    }
 }
 
 pub fn parse_integrator(name: &str) -> Result<IntegratorKind> {
@@ -124,6 +138,7 @@ pub struct Job {
     pub height: u32,
     pub max_depth: u32,
     pub seed: u64,
+    pub sampler: SamplerKind,
 }
 
 pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
@@ -134,6 +149,7 @@ pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
         max_depth: job.max_depth,
         seed: job.seed,
         threads: 0,
+        sampler: job.sampler,
     };
     let cancel = AtomicBool::new(false);
     let r = render(scene, &settings, budget, &cancel, |_| {})

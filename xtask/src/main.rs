@@ -16,6 +16,7 @@ mod plot;
 mod reference;
 mod regress;
 mod report;
+mod samplers;
 mod scenes;
 mod stats;
 

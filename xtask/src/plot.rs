@@ -22,6 +22,12 @@ pub struct Series {
 
 /// Fixed colours per integrator (bsdf, nee, mis) and a fallback.
 pub fn colour(label: &str) -> RGBColor {
+    // `mis-independent` etc.: the integrator's colour, lighter.
+    if let Some((base, _)) = label.split_once('-') {
+        let RGBColor(r, g, b) = colour(base);
+        let lighten = |c: u8| c + (255 - c) / 2;
+        return RGBColor(lighten(r), lighten(g), lighten(b));
+    }
     match label {
         "bsdf" => RGBColor(0xd6, 0x27, 0x28),
         "nee" => RGBColor(0x1f, 0x77, 0xb4),

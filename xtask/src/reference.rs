@@ -131,6 +131,9 @@ pub fn run(args: &RefArgs) -> Result<()> {
             height: engine::height_for(&scene, args.width),
             max_depth: engine::max_depth_for(&scene),
             seed: REF_SEED_BASE,
+            // The committed references were rendered with independent
+            // numbers: keep them reproducible bit for bit.
+            sampler: lumis_integrators::SamplerKind::Independent,
         };
         eprintln!(
             "reference {name}: {}x{}, MIS, max depth {}, {batches} batches x {per_batch} spp",

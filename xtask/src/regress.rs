@@ -132,7 +132,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         "no scene has a reference in {}",
         refs_dir.display()
     );
-    let tests = work.len() * kinds.len();
+    let tests = work.len() * kinds.len() * engine::SAMPLERS.len();
     let cfg = BiasTest {
         alpha_pixel: ALPHA_PIXEL,
         alpha_render: stats::sidak_alpha(ALPHA_RUN, tests),
@@ -150,8 +150,10 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         let max_depth = reference.meta.max_depth;
         let mut runs = Vec::new();
         let mut strip_imgs = vec![ref_mean.clone()];
-        for &kind in &kinds {
-            let iname = engine::integrator_name(kind);
+        let configs = kinds.iter().flat_map(|&k| engine::SAMPLERS.map(|s| (k, s)));
+        for (kind, sampler) in configs {
+            let iname = engine::run_name(kind, sampler);
+            let iname = iname.as_str();
             let mut entries = Vec::new();
             let mut spread = Vec::new();
             for (i, &budget) in mode.budgets.iter().enumerate() {
@@ -161,6 +163,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                     height: h,
                     max_depth,
                     seed: LADDER_SEED + i as u64,
+                    sampler,
                 };
                 let r = engine::render_one(&scene, job, Budget::RayBudget(budget))?;
                 if r.image.has_non_finite() {
@@ -229,6 +232,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                 height: bh,
                 max_depth,
                 seed: BIAS_SEED,
+                sampler,
             };
             let b = engine::render_batches(
                 &scene,

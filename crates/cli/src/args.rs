@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::{ArgGroup, Args, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use lumis_cli::ImageFormat;
-use lumis_integrators::{IntegratorKind, UNBOUNDED_DEPTH};
+use lumis_integrators::{IntegratorKind, SamplerKind, UNBOUNDED_DEPTH};
 
 /// Largest width or height accepted on the command line. The pixel count is
 /// further limited by the renderer (`lumis_integrators::MAX_PIXELS`).
@@ -42,6 +42,7 @@ far and exits with status 130; a second Ctrl-C aborts at once.
 Examples:
   lumis render scenes/default.gltf
   lumis render scenes/cornell-small-light.gltf --integrator bsdf --spp 256 -o bsdf.exr
+  lumis render scenes/cornell-small-light.gltf --sampler independent -o independent.png
   lumis render scene.glb --time 60 --width 1920 --height 1080 --exposure 1 -o out.png
   lumis render CornellBox-Sphere.obj --look-from 0,1,3.5 --look-at 0,1,0 --fov 40
   lumis render scene.toml --ray-budget 2000 --stats-json stats.json --quiet -o out.exr";
@@ -104,6 +105,25 @@ impl From<Integrator> for IntegratorKind {
     }
 }
 
+/// Where the path loop's uniform numbers come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum Sampler {
+    /// Owen-scrambled Sobol points (Burley 2020): stratified, lower noise.
+    #[default]
+    Sobol,
+    /// Independent PCG32 numbers (lumis before samplers existed).
+    Independent,
+}
+
+impl From<Sampler> for SamplerKind {
+    fn from(s: Sampler) -> Self {
+        match s {
+            Sampler::Sobol => SamplerKind::Sobol,
+            Sampler::Independent => SamplerKind::Independent,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 #[command(group(ArgGroup::new("budget").args(["spp", "time", "ray_budget"]).multiple(false)))]
 pub struct RenderArgs {
@@ -119,6 +139,10 @@ pub struct RenderArgs {
     /// Estimator [default: mis, or the manifest's integrator].
     #[arg(long, value_enum)]
     pub integrator: Option<Integrator>,
+
+    /// Sampler: where each sample's uniform numbers come from.
+    #[arg(long, value_enum, default_value_t = Sampler::Sobol)]
+    pub sampler: Sampler,
 
     /// Samples per pixel [default: 64, or the manifest's spp].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000_000))]

@@ -33,6 +33,8 @@ pub const SCENE_EXTENSIONS: [&str; 4] = ["gltf", "glb", "obj", "toml"];
 #[derive(Debug, Serialize)]
 struct Stats {
     integrator: &'static str,
+    /// "sobol" or "independent".
+    sampler: &'static str,
     width: u32,
     height: u32,
     /// Samples per pixel rendered (whole passes).
@@ -315,6 +317,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         max_depth,
         seed: a.seed,
         threads,
+        sampler: a.sampler.into(),
     };
     let (budget, budget_name, budget_value) = budget_of(a, &scene);
 
@@ -363,6 +366,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         };
         let stats = Stats {
             integrator: integrator.name(),
+            sampler: settings.sampler.name(),
             width,
             height,
             spp: result.spp,
@@ -404,8 +408,9 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
     }
     if !a.quiet {
         eprintln!(
-            "{} spp, {integrator}, {width}x{height} in {seconds:.2} s ({mrays:.1} Mrays/s) -> {}",
+            "{} spp, {integrator}, {}, {width}x{height} in {seconds:.2} s ({mrays:.1} Mrays/s) -> {}",
             result.spp,
+            settings.sampler,
             a.output.display()
         );
     }

@@ -23,6 +23,7 @@ fn settings(kind: IntegratorKind) -> RenderSettings {
         max_depth: 8,
         seed: 1,
         threads: 0,
+        sampler: Default::default(),
     }
 }
 

@@ -7,8 +7,9 @@
 //!   16×16 tiles, scheduled by its own rayon pool); [`render`] runs passes
 //!   until a [`Budget`] is met, with a cancel flag and a progress callback.
 //! * The image is bit-identical for any thread count: sample `i` of pixel `p`
-//!   draws from `Pcg32::for_sample(seed, p, i)` and each pixel adds its
-//!   samples in order.
+//!   draws from `PixelSampler::new(sampler, seed, p, i)` (Owen-scrambled
+//!   Sobol by default, or `Pcg32::for_sample(seed, p, i)`) and each pixel
+//!   adds its samples in order.
 //! * Path length `max_depth` counts segments from the camera (Mitsuba 3's
 //!   `max_depth`); Russian roulette from the third bounce on; see the
 //!   `path` module docs for the shading-normal rule.
@@ -36,3 +37,6 @@ pub use settings::{
     Budget, IntegratorKind, ParseIntegratorError, RenderSettings, SAFETY_DEPTH_CAP, UNBOUNDED_DEPTH,
 };
 pub use stats::RayCounts;
+
+/// The sampler choice of [`RenderSettings::sampler`] (from `lumis-sampling`).
+pub use lumis_sampling::sampler::{ParseSamplerError, SamplerKind};

@@ -30,7 +30,7 @@
 use glam::Vec3;
 use lumis_geometry::{Ray, spawn_ray, spawn_ray_to};
 use lumis_materials::Bsdf;
-use lumis_sampling::Pcg32;
+use lumis_sampling::PixelSampler;
 use lumis_sampling::frame::Frame;
 use lumis_sampling::mis::power_heuristic;
 use lumis_scene::Scene;
@@ -105,15 +105,18 @@ const RR_START_SEGMENT: u32 = 3;
 /// Radiance arriving at the camera along `ray` (the camera ray, already
 /// counted by the caller), estimated by one path.
 ///
-/// Draws from `rng` in a fixed order per vertex (light: 2 + 2 numbers, BSDF:
-/// 1 + 2, roulette: 1), so that a given `(seed, pixel, sample)` stream always
-/// produces the same path.
+/// Draws from `sampler` in the fixed layout of `lumis_sampling::sampler`
+/// (after the camera group): per vertex group A = (light selection 2D,
+/// light point 2D), group B = (BSDF lobe 1D, BSDF direction 2D, roulette
+/// 1D), so that a given `(seed, pixel, sample)` always produces the same path
+/// and each 2D pair is stratified. New consumers take these slots (or a
+/// group C at the end of the vertex), never draws in between.
 #[inline]
 pub(crate) fn radiance(
     scene: &Scene,
     params: &PathParams,
     mut ray: Ray,
-    rng: &mut Pcg32,
+    sampler: &mut PixelSampler,
     counts: &mut RayCounts,
 ) -> Vec3 {
     let kind = params.kind;
@@ -193,8 +196,9 @@ pub(crate) fn radiance(
         }
 
         // --- Next event estimation: one light sample (segment + 1 ≤ D holds here).
-        let u_light = rng.next_2d();
-        let u_point = rng.next_2d();
+        let [a0, a1, a2, a3] = sampler.next_4d(); // group A
+        let u_light = glam::Vec2::new(a0, a1);
+        let u_point = glam::Vec2::new(a2, a3);
         if use_light_sampling && !bsdf.is_delta() {
             l += beta
                 * sample_light(
@@ -203,8 +207,8 @@ pub(crate) fn radiance(
         }
 
         // --- BSDF sampling: the extension ray.
-        let uc = rng.next_f32();
-        let u = rng.next_2d();
+        let [uc, b1, b2, u_rr] = sampler.next_4d(); // group B
+        let u = glam::Vec2::new(b1, b2);
         let Some(bs) = bsdf.sample(wo_local, uc, u) else {
             break;
         };
@@ -228,7 +232,6 @@ pub(crate) fn radiance(
         prev_pdf = bs.pdf;
 
         // --- Russian roulette (survival q = min(1, max(β·η_scale)), β /= q).
-        let u_rr = rng.next_f32();
         if segment >= RR_START_SEGMENT {
             let q = (beta * eta_scale).max_element().min(1.0);
             if q < 1.0 {

@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use glam::{DVec3, Vec3};
-use lumis_sampling::Pcg32;
+use lumis_sampling::PixelSampler;
 use lumis_scene::Scene;
 use rayon::prelude::*;
 
@@ -155,8 +155,9 @@ impl RenderResult {
 /// read [`Renderer::image`] at any time.
 ///
 /// The image after n passes is a pure function of the scene, the settings
-/// (except `threads`) and n: sample `i` of pixel `p` uses the random stream
-/// `Pcg32::for_sample(seed, p, i)` and each pixel adds its samples in order.
+/// (except `threads`) and n: sample `i` of pixel `p` uses the numbers of
+/// `PixelSampler::new(settings.sampler, seed, p, i)` and each pixel adds its
+/// samples in order.
 ///
 /// ```no_run
 /// # fn demo(scene: &lumis_scene::Scene) -> Result<(), lumis_integrators::RenderError> {
@@ -263,6 +264,7 @@ impl<'s> Renderer<'s> {
         let params = &self.params;
         let width = self.settings.width as u64;
         let seed = self.settings.seed;
+        let sampler = self.settings.sampler;
         let tiles = &mut self.tiles;
         let (counts, complete) = self.pool.install(|| {
             tiles
@@ -271,7 +273,10 @@ impl<'s> Renderer<'s> {
                     if cancel.load(Ordering::Relaxed) {
                         return (RayCounts::default(), false);
                     }
-                    (render_tile(scene, camera, params, width, seed, tile), true)
+                    (
+                        render_tile(scene, camera, params, width, seed, sampler, tile),
+                        true,
+                    )
                 })
                 .reduce(
                     || (RayCounts::default(), true),
@@ -339,6 +344,7 @@ fn render_tile(
     params: &PathParams,
     width: u64,
     seed: u64,
+    sampler: lumis_sampling::SamplerKind,
     tile: &mut Tile,
 ) -> RayCounts {
     let mut counts = RayCounts::default();
@@ -347,10 +353,12 @@ fn render_tile(
         let y = tile.y0 + ty;
         for tx in 0..tile.w {
             let x = tile.x0 + tx;
-            let mut rng = Pcg32::for_sample(seed, y as u64 * width + x as u64, sample_index);
-            let ray = camera.ray(x, y, rng.next_2d());
+            let pixel = y as u64 * width + x as u64;
+            let mut sampler = PixelSampler::new(sampler, seed, pixel, sample_index);
+            // Camera group: pixel jitter 2D (2 spare slots).
+            let ray = camera.ray(x, y, sampler.next_2d());
             counts.camera += 1;
-            let l = radiance(scene, params, ray, &mut rng, &mut counts);
+            let l = radiance(scene, params, ray, &mut sampler, &mut counts);
             debug_assert!(l.is_finite(), "non-finite sample {l:?} at pixel ({x}, {y})");
             tile.sum[(ty * tile.w + tx) as usize] += l.as_dvec3();
         }

@@ -4,6 +4,8 @@ use std::fmt;
 use std::str::FromStr;
 use std::time::Duration;
 
+use lumis_sampling::sampler::SamplerKind;
+
 /// `max_depth` value meaning "no limit": paths end by Russian roulette only
 /// (and by [`SAFETY_DEPTH_CAP`]).
 pub const UNBOUNDED_DEPTH: u32 = u32::MAX;
@@ -99,10 +101,12 @@ pub struct RenderSettings {
     /// Worker threads of the renderer's own pool; 0 = all cores. The image
     /// does not depend on it (bit for bit).
     pub threads: usize,
+    /// Where the path loop's uniform numbers come from (default: Sobol).
+    pub sampler: SamplerKind,
 }
 
 impl Default for RenderSettings {
-    /// MIS, 512×512, `max_depth` 8, seed 0, all cores.
+    /// MIS, 512×512, `max_depth` 8, seed 0, all cores, Sobol sampler.
     fn default() -> Self {
         Self {
             integrator: IntegratorKind::Mis,
@@ -111,6 +115,7 @@ impl Default for RenderSettings {
             max_depth: 8,
             seed: 0,
             threads: 0,
+            sampler: SamplerKind::Sobol,
         }
     }
 }

@@ -73,6 +73,7 @@ fn all_scenes_render_finite() {
                 max_depth: 12,
                 seed: 1,
                 threads: 0,
+                sampler: Default::default(),
             };
             let img = render_spp(&scene, s, 2);
             assert_finite(&img, &format!("{} {kind}", path.display()));

@@ -221,6 +221,7 @@ pub fn settings(kind: IntegratorKind, size: u32, max_depth: u32, seed: u64) -> R
         max_depth,
         seed,
         threads: 0,
+        sampler: Default::default(),
     }
 }
 
