@@ -37,6 +37,8 @@ struct Stats {
     light_sampling: &'static str,
     /// `--light-selection`: "power" or "bvh".
     light_selection: &'static str,
+    /// "sobol" or "independent".
+    sampler: &'static str,
     width: u32,
     height: u32,
     /// Samples per pixel rendered (whole passes).
@@ -324,6 +326,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             sampling: a.light_sampling,
             selection: a.light_selection,
         },
+        sampler: a.sampler.into(),
     };
     let (budget, budget_name, budget_value) = budget_of(a, &scene);
     let plan = crate::resume::plan(a, &scene, &settings, budget, &output)?;
@@ -385,6 +388,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             integrator: integrator.name(),
             light_sampling: a.light_sampling.name(),
             light_selection: a.light_selection.name(),
+            sampler: settings.sampler.name(),
             width,
             height,
             spp: result.spp,
@@ -426,8 +430,9 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
     }
     if !a.quiet {
         eprintln!(
-            "{} spp, {integrator}, {width}x{height} in {seconds:.2} s ({mrays:.1} Mrays/s) -> {}",
+            "{} spp, {integrator}, {}, {width}x{height} in {seconds:.2} s ({mrays:.1} Mrays/s) -> {}",
             result.spp,
+            settings.sampler,
             output.display()
         );
     }

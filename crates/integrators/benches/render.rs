@@ -24,6 +24,7 @@ fn settings(kind: IntegratorKind) -> RenderSettings {
         seed: 1,
         threads: 0,
         light: Default::default(),
+        sampler: Default::default(),
     }
 }
 

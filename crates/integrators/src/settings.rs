@@ -5,6 +5,7 @@ use std::str::FromStr;
 use std::time::Duration;
 
 pub use lumis_lights::LightOptions;
+use lumis_sampling::sampler::SamplerKind;
 
 /// `max_depth` value meaning "no limit": paths end by Russian roulette only
 /// (and by [`SAFETY_DEPTH_CAP`]).
@@ -104,10 +105,12 @@ pub struct RenderSettings {
     /// Light sampling and selection (`--light-sampling`, `--light-selection`);
     /// [`LightOptions::SEED`] is the seed's method.
     pub light: LightOptions,
+    /// Where the path loop's uniform numbers come from (default: Sobol).
+    pub sampler: SamplerKind,
 }
 
 impl Default for RenderSettings {
-    /// MIS, 512×512, `max_depth` 8, seed 0, all cores.
+    /// MIS, 512×512, `max_depth` 8, seed 0, all cores, Sobol sampler.
     fn default() -> Self {
         Self {
             integrator: IntegratorKind::Mis,
@@ -117,6 +120,7 @@ impl Default for RenderSettings {
             seed: 0,
             threads: 0,
             light: LightOptions::default(),
+            sampler: SamplerKind::Sobol,
         }
     }
 }

@@ -74,6 +74,7 @@ fn all_scenes_render_finite() {
                 seed: 1,
                 threads: 0,
                 light: Default::default(),
+                sampler: Default::default(),
             };
             let img = render_spp(&scene, s, 2);
             assert_finite(&img, &format!("{} {kind}", path.display()));

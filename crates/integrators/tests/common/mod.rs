@@ -222,6 +222,7 @@ pub fn settings(kind: IntegratorKind, size: u32, max_depth: u32, seed: u64) -> R
         seed,
         threads: 0,
         light: Default::default(),
+        sampler: Default::default(),
     }
 }
 
