@@ -48,6 +48,7 @@ pub fn scene_files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
             .unwrap_or_default();
         if ext == "gltf"
             || ext == "glb"
+            || ext == "toml"
             || (ext == "obj" && std::env::var_os("XTASK_SCENES_DIR").is_some())
         {
             let name = path

@@ -189,6 +189,21 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE")]
     pub stats_json: Option<PathBuf>,
 
+    /// Environment light: constant radiance R,G,B or an equirectangular
+    /// .exr/.hdr map of linear radiance (Blender's mapping; replaces a
+    /// manifest's [environment]).
+    #[arg(long, value_name = "R,G,B|FILE", value_parser = lumis_scene::EnvOptions::parse_source)]
+    pub env: Option<lumis_scene::EnvSource>,
+
+    /// Multiply the environment's radiance by S (default 1).
+    #[arg(long, value_name = "S", value_parser = parse_env_strength)]
+    pub env_strength: Option<f32>,
+
+    /// Turn the environment by DEG degrees about +Y, counter-clockwise seen
+    /// from above (default 0).
+    #[arg(long, value_name = "DEG", value_parser = parse_env_rotate, allow_hyphen_values = true)]
+    pub env_rotate: Option<f32>,
+
     /// No progress bar, summary or warnings (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
@@ -275,6 +290,30 @@ fn parse_fov(s: &str) -> Result<f32, String> {
         return Err(format!(
             "the field of view must be in (0, 180) degrees, got {s}"
         ));
+    }
+    Ok(v)
+}
+
+fn parse_env_strength(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(format!(
+            "the environment strength must be finite and >= 0, got {s}"
+        ));
+    }
+    Ok(v)
+}
+
+fn parse_env_rotate(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("the environment rotation must be finite, got {s}"));
     }
     Ok(v)
 }

@@ -39,6 +39,22 @@ struct Defaults {
     integrator: Option<String>,
 }
 
+#[derive(Debug, Serialize)]
+struct LightInfo {
+    /// "triangles", "point", "spot", "directional", "environment".
+    kind: &'static str,
+    /// Power used for light selection (W; SCENES.md).
+    power: f64,
+    /// Probability with which the light selector picks it.
+    selection_probability: f32,
+    /// Position (point, spot) or the direction light travels (spot axis, directional).
+    position: Option<[f32; 3]>,
+    direction: Option<[f32; 3]>,
+    /// I (W/sr) for point and spot, E (W/m²) for directional, constant L for a
+    /// constant environment.
+    value: Option<[f32; 3]>,
+}
+
 /// `lumis info --json`. Field names are relied on by scripts: add, never rename.
 #[derive(Debug, Serialize)]
 struct Info {
@@ -60,7 +76,80 @@ struct Info {
     textures: usize,
     defaults: Defaults,
     object_list: Vec<ObjectInfo>,
+    /// Every light the selector can choose (all emissive triangles as one entry).
+    lights: Vec<LightInfo>,
+    /// Counts by kind: triangles (emissive), point, spot, directional, environment.
+    light_counts: BTreeMap<&'static str, usize>,
     warnings: Vec<String>,
+}
+
+fn lights(scene: &Scene) -> (Vec<LightInfo>, BTreeMap<&'static str, usize>) {
+    use lumis_scene::{LightEntry, PunctualLight};
+    let mut out = Vec::new();
+    let mut counts = BTreeMap::new();
+    counts.insert("triangles", scene.lights.num_emissive_triangles());
+    for k in ["point", "spot", "directional", "environment"] {
+        counts.insert(k, 0);
+    }
+    for l in &scene.punctual {
+        *counts.entry(l.kind_name()).or_insert(0) += 1;
+    }
+    if scene.environment.is_some() {
+        counts.insert("environment", 1);
+    }
+    let prob = |e: LightEntry| {
+        scene
+            .light_selector
+            .entries()
+            .find(|x| x.0 == e)
+            .map_or(0.0, |x| x.2)
+    };
+    if scene.lights.num_emissive_triangles() > 0 {
+        out.push(LightInfo {
+            kind: "triangles",
+            power: scene.lights.total_power(),
+            selection_probability: prob(LightEntry::Triangles),
+            position: None,
+            direction: None,
+            value: None,
+        });
+    }
+    let r = scene.bounding_radius();
+    for (i, l) in scene.punctual.iter().enumerate() {
+        let (position, direction, value) = match l {
+            PunctualLight::Point(p) => (Some(p.position), None, p.intensity),
+            PunctualLight::Spot(s) => (Some(s.position), Some(s.direction), s.intensity),
+            PunctualLight::Directional(d) => (None, Some(d.direction), d.irradiance),
+        };
+        out.push(LightInfo {
+            kind: l.kind_name(),
+            power: l.power(r),
+            selection_probability: prob(LightEntry::Punctual(i as u32)),
+            position: position.map(|v| v.to_array()),
+            direction: direction.map(|v| v.to_array()),
+            value: Some(value.to_array()),
+        });
+    }
+    if let Some(env) = &scene.environment {
+        out.push(LightInfo {
+            kind: "environment",
+            power: env.power(r),
+            selection_probability: prob(LightEntry::Environment),
+            position: None,
+            direction: None,
+            value: env.constant_radiance().map(|v| v.to_array()),
+        });
+    }
+    (out, counts)
+}
+
+/// Watts with six decimals, never "-0.000000": exactly "0" for zero power.
+fn watts(p: f64) -> String {
+    if p == 0.0 || p.is_nan() {
+        "0".to_string()
+    } else {
+        format!("{:.6}", p + 0.0)
+    }
 }
 
 fn model(b: &Bsdf) -> &'static str {
@@ -104,6 +193,7 @@ fn gather(scene: &Scene) -> Info {
         .collect();
     let c = &scene.camera;
     let d = &scene.defaults;
+    let (lights, light_counts) = lights(scene);
     Info {
         scene: scene.path.display().to_string(),
         objects: mesh.object_names.len(),
@@ -138,6 +228,8 @@ fn gather(scene: &Scene) -> Info {
             integrator: d.integrator.clone(),
         },
         object_list,
+        lights,
+        light_counts,
         warnings: scene.warnings.clone(),
     }
 }
@@ -159,9 +251,30 @@ fn text(i: &Info) -> String {
     );
     let _ = writeln!(
         s,
-        "emitters            {} objects, {} triangles, total power {:.6} W",
-        i.emissive_objects, i.emissive_triangles, i.total_power
+        "emitters            {} objects, {} triangles, total power {} W",
+        i.emissive_objects,
+        i.emissive_triangles,
+        watts(i.total_power)
     );
+    for l in &i.lights {
+        let mut extra = String::new();
+        if let Some(p) = l.position {
+            let _ = write!(extra, " at {}", v3(p));
+        }
+        if let Some(d) = l.direction {
+            let _ = write!(extra, " towards {}", v3(d));
+        }
+        if let Some(v) = l.value {
+            let _ = write!(extra, ", {}", v3(v));
+        }
+        let _ = writeln!(
+            s,
+            "  light             {}: power {} W, selected with p = {:.4}{extra}",
+            l.kind,
+            watts(l.power),
+            l.selection_probability
+        );
+    }
     let _ = writeln!(
         s,
         "bounds              {} .. {}",
@@ -219,7 +332,7 @@ fn text(i: &Info) -> String {
     for o in i.object_list.iter().take(MAX_LISTED) {
         let p = o
             .power
-            .map_or(String::new(), |p| format!(", emits {p:.6} W"));
+            .map_or(String::new(), |p| format!(", emits {} W", watts(p)));
         let name = if o.name.is_empty() {
             "(unnamed)"
         } else {

@@ -5,6 +5,7 @@
 //! 130 interrupted by Ctrl-C.
 
 mod args;
+mod env;
 mod info;
 mod render;
 

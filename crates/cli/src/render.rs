@@ -62,6 +62,12 @@ struct Stats {
     exposure: f32,
     interrupted: bool,
     triangles: usize,
+    /// Lights by kind: emissive triangles, point, spot, directional lights, environment (0 or 1).
+    lights_emissive_triangles: usize,
+    lights_point: usize,
+    lights_spot: usize,
+    lights_directional: usize,
+    lights_environment: usize,
     version: &'static str,
 }
 
@@ -96,11 +102,11 @@ fn check_scene_extension(path: &Path) -> Result<()> {
         .map(str::to_ascii_lowercase);
     match ext {
         Some(e) if SCENE_EXTENSIONS.contains(&e.as_str()) => Ok(()),
-        _ => Err(UsageError(format!(
-            "{}: not a scene file name (expected .gltf, .glb, .obj or .toml)",
+        // A file that is not a scene is bad input (exit 1), not a usage error.
+        _ => Err(anyhow!(
+            "{}: not a scene file (expected .gltf, .glb, .obj or .toml)",
             path.display()
-        ))
-        .into()),
+        )),
     }
 }
 
@@ -288,21 +294,17 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
 
     let t0 = Instant::now();
     let mut scene = load_scene(&a.scene, a.camera.as_deref())?;
+    crate::env::apply_env_args(&mut scene, a)?;
     let load_seconds = t0.elapsed().as_secs_f64();
+    override_camera(&mut scene.camera, a)?;
+    let (width, height) = resolve_size(a, &scene)?;
+    let integrator = integrator_of(a, &scene)?;
     if !a.quiet {
         for w in &scene.warnings {
             eprintln!("warning: {w}");
         }
-        if scene.lights.is_empty() {
-            eprintln!(
-                "warning: {}: the scene has no emitter (no material with emission): the image will be black",
-                a.scene.display()
-            );
-        }
+        crate::env::light_warnings(&scene, &a.scene, integrator);
     }
-    override_camera(&mut scene.camera, a)?;
-    let (width, height) = resolve_size(a, &scene)?;
-    let integrator = integrator_of(a, &scene)?;
     let max_depth = a
         .max_depth
         .or(scene.defaults.max_depth.filter(|&d| d > 0))
@@ -361,6 +363,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         } else {
             threads
         };
+        let count_kind = |k: &str| scene.punctual.iter().filter(|l| l.kind_name() == k).count();
         let stats = Stats {
             integrator: integrator.name(),
             width,
@@ -386,6 +389,11 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             exposure: a.exposure,
             interrupted,
             triangles: scene.mesh.len(),
+            lights_emissive_triangles: scene.lights.num_emissive_triangles(),
+            lights_point: count_kind("point"),
+            lights_spot: count_kind("spot"),
+            lights_directional: count_kind("directional"),
+            lights_environment: usize::from(scene.environment.is_some()),
             version: env!("CARGO_PKG_VERSION"),
         };
         lumis_cli::write_json_atomic(path, &stats)?;

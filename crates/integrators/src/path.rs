@@ -33,7 +33,7 @@ use lumis_materials::Bsdf;
 use lumis_sampling::Pcg32;
 use lumis_sampling::frame::Frame;
 use lumis_sampling::mis::power_heuristic;
-use lumis_scene::Scene;
+use lumis_scene::{AnyLightSample, LightSample, Scene};
 
 #[cfg(feature = "bias-injection")]
 use crate::settings::Bias;
@@ -131,8 +131,12 @@ pub(crate) fn radiance(
         return l;
     }
 
-    // A ray that escapes ends the path: there is no environment light.
-    while let Some(hit) = intersect(scene, params, &ray) {
+    // A ray that escapes ends the path, after adding the environment (if any).
+    loop {
+        let Some(hit) = intersect(scene, params, &ray) else {
+            l += beta * escaped_radiance(scene, kind, &ray, prev_delta, prev_pdf);
+            break;
+        };
         // Same as `scene.mesh.interaction(&ray, &hit)`, with the cached normal.
         let si = scene
             .mesh
@@ -247,6 +251,42 @@ pub(crate) fn radiance(
     l
 }
 
+/// The environment's radiance seen by a ray that escapes, weighted as
+/// emission is: 1 for BSDF sampling and after the camera or a delta bounce;
+/// 0 for NEE otherwise (light sampling counted it); for MIS the power
+/// heuristic against the environment's light-sampling density (selection included).
+#[inline]
+fn escaped_radiance(
+    scene: &Scene,
+    kind: IntegratorKind,
+    ray: &Ray,
+    prev_delta: bool,
+    prev_pdf: f32,
+) -> Vec3 {
+    let Some(env) = &scene.environment else {
+        return Vec3::ZERO;
+    };
+    let wi = ray.dir.normalize_or_zero();
+    let weight = match kind {
+        IntegratorKind::Bsdf => 1.0,
+        _ if prev_delta => 1.0,
+        IntegratorKind::Nee => 0.0,
+        IntegratorKind::Mis => {
+            let light_pdf = scene.light_pdf_environment(wi);
+            if light_pdf > 0.0 {
+                power_heuristic(1, prev_pdf, 1, light_pdf)
+            } else {
+                1.0 // light sampling never produces this direction
+            }
+        }
+    };
+    if !(weight > 0.0) {
+        return Vec3::ZERO;
+    }
+    let le = env.eval(wi) * weight;
+    if le.is_finite() { le } else { Vec3::ZERO }
+}
+
 /// MIS weight of emission reached by a BSDF-sampled ray of solid-angle density
 /// `bsdf_pdf`, on triangle `prim` at distance `dist` with |cosθ_y| = `abs_cos_y`.
 ///
@@ -254,7 +294,7 @@ pub(crate) fn radiance(
 /// is p_A · d² / |cosθ_y| (from dω = |cosθ_y| dA / d²).
 #[inline]
 fn emitter_hit_weight(scene: &Scene, prim: u32, dist: f32, abs_cos_y: f32, bsdf_pdf: f32) -> f32 {
-    let pdf_area = scene.lights.pdf_area(prim);
+    let pdf_area = scene.light_pdf_area(prim);
     if !(pdf_area > 0.0) {
         // Light sampling can never produce this point (zero power): the BSDF
         // strategy is the only one, weight 1.
@@ -289,8 +329,44 @@ fn sample_light(
     u_point: glam::Vec2,
     counts: &mut RayCounts,
 ) -> Vec3 {
-    let Some(ls) = scene.lights.sample(&scene.mesh, u_light, u_point) else {
-        return Vec3::ZERO; // no emitter in the scene
+    let (ls, select) = match scene.sample_any_light(si.p, u_light, u_point) {
+        None => return Vec3::ZERO, // no light in the scene
+        Some(AnyLightSample::Triangle { sample, select }) => (sample, select),
+        Some(AnyLightSample::Punctual { sample, select }) => {
+            return sample_infinite_or_delta(
+                scene,
+                params,
+                si,
+                ng_f,
+                bsdf,
+                frame,
+                wo_local,
+                (sample.wi, sample.dist, sample.p, sample.radiance),
+                select,
+                None,
+                counts,
+            );
+        }
+        Some(AnyLightSample::Environment { sample, select }) => {
+            return sample_infinite_or_delta(
+                scene,
+                params,
+                si,
+                ng_f,
+                bsdf,
+                frame,
+                wo_local,
+                (sample.wi, f32::INFINITY, si.p + sample.wi, sample.radiance),
+                select,
+                Some(sample.pdf),
+                counts,
+            );
+        }
+    };
+    // The triangle's area density including the selection probability.
+    let ls = LightSample {
+        pdf_area: ls.pdf_area * select,
+        ..ls
     };
     if !(ls.pdf_area > 0.0) {
         return Vec3::ZERO;
@@ -348,4 +424,68 @@ fn sample_light(
         return Vec3::ZERO;
     }
     le * f * (g_over_pdf * weight)
+}
+
+/// A light sample of a punctual light (`pdf` = `None`: a Dirac delta, no MIS
+/// weight, contribution I·falloff/d² · f·|cosθ| / p_select) or of the
+/// environment (`pdf` = its solid-angle density: contribution
+/// L · f·|cosθ| / (p_select·pdf) · w, w the power heuristic for MIS).
+/// `light` = (wi, distance — ∞ for a direction —, the light's point, incident term).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn sample_infinite_or_delta(
+    scene: &Scene,
+    params: &PathParams,
+    si: &lumis_geometry::SurfaceInteraction,
+    ng_f: Vec3,
+    bsdf: &Bsdf,
+    frame: &Frame,
+    wo_local: Vec3,
+    light: (Vec3, f32, Vec3, Vec3),
+    select: f32,
+    pdf: Option<f32>,
+    counts: &mut RayCounts,
+) -> Vec3 {
+    let (wi, dist, p_light, radiance) = light;
+    if !(select > 0.0) || !(radiance.max_element() > 0.0) {
+        return Vec3::ZERO;
+    }
+    let wi_local = frame.to_local(wi);
+    if !(wi_local.z * wo_local.z > 0.0) || !(wi.dot(ng_f) * wi_local.z > 0.0) {
+        return Vec3::ZERO;
+    }
+    let f = bsdf.eval(wo_local, wi_local) * wi_local.z.abs();
+    if !(f.max_element() > 0.0) {
+        return Vec3::ZERO;
+    }
+    let scale = match pdf {
+        None => 1.0 / select,
+        Some(pdf) => {
+            let light_pdf = pdf * select;
+            if !(light_pdf > 0.0) || !light_pdf.is_finite() {
+                return Vec3::ZERO;
+            }
+            let w = match params.kind {
+                IntegratorKind::Mis => {
+                    power_heuristic(1, light_pdf, 1, bsdf.pdf(wo_local, wi_local))
+                }
+                _ => 1.0,
+            };
+            w / light_pdf
+        }
+    };
+    if !(scale > 0.0) || !scale.is_finite() {
+        return Vec3::ZERO;
+    }
+    let shadow = if dist.is_finite() {
+        lumis_geometry::spawn_ray_to_point(si.p, si.p_error, si.ng, p_light)
+    } else {
+        spawn_ray(si.p, si.p_error, si.ng, wi)
+    };
+    counts.shadow += 1;
+    if occluded(scene, params, &shadow) {
+        return Vec3::ZERO;
+    }
+    let c = radiance * f * scale;
+    if c.is_finite() { c } else { Vec3::ZERO }
 }

@@ -732,12 +732,6 @@ impl<'a> Loader<'a> {
     fn run(mut self, blob: Option<Vec<u8>>, opts: &LoadOptions) -> Result<Parts, SceneError> {
         self.load_buffers(blob)?;
         let doc = self.doc;
-        let punctual = doc.lights().map(|l| l.count()).unwrap_or(0);
-        if punctual > 0 || doc.extensions_used().any(|e| e == "KHR_lights_punctual") {
-            self.warn(format!(
-                "KHR_lights_punctual ignored ({punctual} light(s)): lumis lights are emissive triangles"
-            ));
-        }
         if doc.extensions_used().any(|e| e == "KHR_texture_transform") {
             self.warn("KHR_texture_transform is not supported; texture transforms are ignored");
         }
@@ -779,6 +773,16 @@ impl<'a> Loader<'a> {
                     .map(str::to_string)
                     .unwrap_or_else(|| format!("node {}", node.index()));
                 self.add_mesh(mesh, &world, name)?;
+            }
+            if let Some(light) = node.light()
+                && let Some(l) = crate::punctual::light_of_node(
+                    &light,
+                    &world,
+                    self.path,
+                    &mut self.parts.warnings,
+                )
+            {
+                self.parts.punctual.push(l);
             }
             if let Some(cam) = node.camera() {
                 match cam.projection() {

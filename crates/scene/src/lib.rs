@@ -43,17 +43,26 @@ use glam::Vec3;
 use lumis_geometry::{Accel, SurfaceInteraction, TriangleMesh};
 use lumis_materials::{Bsdf, Material, Rgb};
 
+mod all_lights;
 pub mod camera;
+pub mod environment;
+pub mod envmap;
 mod gltf_loader;
 pub mod lights;
 pub mod manifest;
 mod obj_loader;
 mod parts;
+mod punctual;
+pub mod punctual_light;
 pub mod texture;
 
+pub use all_lights::{AnyLightSample, LightEntry, LightSelector};
 pub use camera::Camera;
+pub use environment::{EnvSample, Environment};
+pub use envmap::{EnvOptions, EnvSource};
 pub use lights::{LightSample, LightSampler};
 pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
+pub use punctual_light::{PunctualLight, PunctualSample};
 pub use texture::{Texture, Wrap};
 
 /// Options for [`load`].
@@ -150,6 +159,15 @@ pub struct Scene {
     pub defaults: RenderDefaults,
     /// The file it was loaded from (empty for scenes built in code).
     pub path: PathBuf,
+    /// Punctual lights (glTF `KHR_lights_punctual`), world space.
+    pub punctual: Vec<PunctualLight>,
+    /// The environment (none: escaping rays carry nothing). Set it with
+    /// [`Scene::set_environment`], which rebuilds the light selector.
+    pub environment: Option<Environment>,
+    /// Power-proportional choice between triangles, punctual lights and the
+    /// environment (kept in step by [`Scene::set_environment`] /
+    /// [`Scene::rebuild_light_selector`]).
+    pub light_selector: LightSelector,
 }
 
 /// Load a scene file, choosing the loader by extension (case-insensitive):
@@ -178,8 +196,80 @@ impl Scene {
             camera: Some(camera),
             warnings: Vec::new(),
             defaults: RenderDefaults::default(),
+            punctual: Vec::new(),
+            environment: None,
         };
         parts.into_scene(Path::new(""))
+    }
+
+    /// Radius of the bounding sphere of the mesh (half the bounding box's
+    /// diagonal), for the power of directional lights and the environment.
+    pub fn bounding_radius(&self) -> f32 {
+        let (min, max) = self.mesh.bounds();
+        let r = 0.5 * (max - min).length();
+        if r.is_finite() { r } else { 0.0 }
+    }
+
+    /// Replace the environment and rebuild the light selector.
+    pub fn set_environment(&mut self, environment: Option<Environment>) {
+        self.environment = environment;
+        self.rebuild_light_selector();
+    }
+
+    /// Rebuild the light selector after changing `lights`, `punctual` or `environment`.
+    pub fn rebuild_light_selector(&mut self) {
+        self.light_selector = LightSelector::build(
+            &self.lights,
+            &self.punctual,
+            self.environment.as_ref(),
+            self.bounding_radius(),
+        );
+    }
+
+    /// True when the scene has a punctual light (a Dirac delta: BSDF sampling alone cannot see it).
+    pub fn has_delta_lights(&self) -> bool {
+        !self.punctual.is_empty()
+    }
+
+    /// True when the scene has no light of any kind (the image will be black).
+    pub fn has_no_light(&self) -> bool {
+        self.light_selector.is_empty()
+    }
+
+    /// A light sample of any kind from the point `p` (see [`LightSelector`]).
+    #[inline]
+    pub fn sample_any_light(
+        &self,
+        p: Vec3,
+        u_light: glam::Vec2,
+        u_point: glam::Vec2,
+    ) -> Option<AnyLightSample> {
+        self.light_selector.sample(
+            &self.lights,
+            &self.mesh,
+            &self.punctual,
+            self.environment.as_ref(),
+            p,
+            u_light,
+            u_point,
+        )
+    }
+
+    /// Area density with which [`Scene::sample_any_light`] picks a point on
+    /// triangle `prim` (selection included).
+    #[inline]
+    pub fn light_pdf_area(&self, prim: u32) -> f32 {
+        self.lights.pdf_area(prim) * self.light_selector.p_triangles()
+    }
+
+    /// Solid-angle density with which [`Scene::sample_any_light`] picks the
+    /// environment direction `wi` (selection included; 0 without one).
+    #[inline]
+    pub fn light_pdf_environment(&self, wi: Vec3) -> f32 {
+        match &self.environment {
+            Some(env) => env.pdf(wi) * self.light_selector.p_environment(),
+            None => 0.0,
+        }
     }
 
     /// The material of triangle `prim` (a default grey if out of range, which a

@@ -73,6 +73,20 @@ pub struct Manifest {
     pub include: Vec<Include>,
     pub camera: Option<CameraSpec>,
     pub render: Option<RenderSpec>,
+    pub environment: Option<EnvironmentSpec>,
+}
+
+/// The `[environment]` table: `color = [r, g, b]` (constant radiance) or
+/// `file = "sky.exr"` (relative to the manifest), with optional `strength`
+/// (default 1) and `rotate` (degrees about +Y, counter-clockwise seen from
+/// above, default 0). The command line's `--env*` options override it.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentSpec {
+    pub color: Option<[f32; 3]>,
+    pub file: Option<String>,
+    pub strength: Option<f32>,
+    pub rotate: Option<f32>,
 }
 
 /// One `[[include]]` table.
@@ -328,6 +342,39 @@ fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
         if let Some(a) = c.aspect.filter(|a| a.is_finite() && *a > 0.0) {
             cam.aspect = Some(a);
         }
+    }
+    if let Some(e) = manifest.environment {
+        let source = match (e.color, &e.file) {
+            (Some(c), None) => {
+                if c.iter().any(|x| !x.is_finite() || *x < 0.0) {
+                    return Err(SceneError::invalid(
+                        path,
+                        format!("[environment]: 'color' {c:?} must be finite and >= 0"),
+                    ));
+                }
+                crate::envmap::EnvSource::Constant(glam::Vec3::from_array(c))
+            }
+            (None, Some(f)) => crate::envmap::EnvSource::File(dir.join(f)),
+            _ => {
+                return Err(SceneError::invalid(
+                    path,
+                    "[environment]: give exactly one of 'color' and 'file'",
+                ));
+            }
+        };
+        let strength = e.strength.unwrap_or(1.0);
+        let rotate = e.rotate.unwrap_or(0.0);
+        if !(strength.is_finite() && strength >= 0.0) || !rotate.is_finite() {
+            return Err(SceneError::invalid(
+                path,
+                "[environment]: 'strength' must be finite and >= 0, 'rotate' finite",
+            ));
+        }
+        parts.environment = Some(crate::envmap::EnvOptions {
+            source,
+            strength,
+            rotate_degrees: rotate,
+        });
     }
     if let Some(r) = manifest.render {
         parts.defaults = RenderDefaults {

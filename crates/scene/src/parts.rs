@@ -137,6 +137,10 @@ pub(crate) struct Parts {
     pub camera: Option<Camera>,
     pub warnings: Vec<String>,
     pub defaults: RenderDefaults,
+    /// `KHR_lights_punctual` lights, world space.
+    pub punctual: Vec<crate::punctual_light::PunctualLight>,
+    /// The manifest's `[environment]`.
+    pub environment: Option<crate::envmap::EnvOptions>,
 }
 
 /// Dispatch on the extension.
@@ -177,6 +181,8 @@ impl Parts {
             camera,
             warnings,
             defaults: _,
+            punctual,
+            environment: _,
         } = other;
         if self.mesh.triangles.len() + mesh.triangles.len() > MAX_TRIANGLES {
             return Err(SceneError::invalid(
@@ -237,6 +243,8 @@ impl Parts {
             self.camera = Some(t);
         }
         self.warnings.extend(warnings);
+        self.punctual
+            .extend(punctual.into_iter().map(|l| l.transformed(m)));
         Ok(())
     }
 
@@ -383,16 +391,26 @@ impl Parts {
         };
         let lights = LightSampler::build(&mesh, &self.materials);
         let accel = Accel::build(&mesh);
-        Ok(Scene {
+        let mut warnings = self.warnings;
+        let environment = match &self.environment {
+            Some(opts) => Some(opts.build(&mut warnings)?),
+            None => None,
+        };
+        let mut scene = Scene {
             mesh,
             accel,
             materials: self.materials,
             textures: self.textures,
             camera,
             lights,
-            warnings: self.warnings,
+            warnings,
             defaults: self.defaults,
             path: path.to_path_buf(),
-        })
+            punctual: self.punctual,
+            environment: None,
+            light_selector: Default::default(),
+        };
+        scene.set_environment(environment);
+        Ok(scene)
     }
 }
