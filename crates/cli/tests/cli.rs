@@ -911,14 +911,19 @@ fn wrong_extensions_are_usage_errors() {
         let o = render(&scene, &d.s(out), &["--width", "8", "--spp", "1"]);
         expect_code(&o, 2);
     }
-    // A scene that is not .gltf/.glb/.obj/.toml.
+    // A file that is not a .gltf/.glb/.obj/.toml scene is bad input (exit 1, issue 14).
     fs::write(d.path("scene.fbx"), b"x").unwrap();
+    fs::write(d.path("notes.txt"), b"x").unwrap();
     expect_code(
         &lumis(&["render", &d.s("scene.fbx"), "-o", &d.s("x.png")]),
-        2,
+        1,
     );
-    expect_code(&lumis(&["info", &d.s("scene.fbx")]), 2);
-    assert_eq!(fs::read_dir(&d.0).unwrap().count(), 3);
+    expect_code(
+        &lumis(&["render", &d.s("notes.txt"), "-o", &d.s("x.png")]),
+        1,
+    );
+    expect_code(&lumis(&["info", &d.s("scene.fbx")]), 1);
+    assert_eq!(fs::read_dir(&d.0).unwrap().count(), 4);
 }
 
 #[test]

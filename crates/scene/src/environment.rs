@@ -25,6 +25,9 @@
 //! uniformly over the sphere (density 1/4π): it needs no surface normal, so
 //! its density is the same whoever asks.
 
+// `!(x > 0.0)` is deliberate: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{Vec2, Vec3};
 use lumis_sampling::distribution2d::Distribution2D;
 use lumis_sampling::warp::{square_to_uniform_sphere, uniform_sphere_pdf};

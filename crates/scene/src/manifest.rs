@@ -364,7 +364,7 @@ fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
         };
         let strength = e.strength.unwrap_or(1.0);
         let rotate = e.rotate.unwrap_or(0.0);
-        if !(strength.is_finite() && strength >= 0.0) || !rotate.is_finite() {
+        if !(strength.is_finite() && strength >= 0.0 && rotate.is_finite()) {
             return Err(SceneError::invalid(
                 path,
                 "[environment]: 'strength' must be finite and >= 0, 'rotate' finite",

@@ -93,7 +93,7 @@ pub(crate) fn light_of_node(
                 ));
                 outer = fixed;
             }
-            if !(inner.is_finite() && inner >= 0.0 && inner <= outer) {
+            if !(inner.is_finite() && (0.0..=outer).contains(&inner)) {
                 let fixed = if inner.is_finite() {
                     inner.clamp(0.0, outer)
                 } else {

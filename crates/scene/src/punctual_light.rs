@@ -10,6 +10,9 @@
 //! sample carries is I·falloff/d² (point, spot) or E (directional): the
 //! estimator multiplies it by f·|cosθ| only.
 
+// `!(x > 0.0)` is deliberate: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::Vec3;
 
 use crate::lights::luminance;

@@ -143,7 +143,7 @@ fn chi2_environment_sampler_sharp_sun() {
         assert!(p > alpha, "rotation {rot}: p = {p}");
     }
     // The density follows luminance: the sun pixel has (almost) all the mass.
-    let sun_dir = direction_of((40.5) / 64.0, 9.5 / 32.0);
+    let sun_dir = direction_of(40.5 / 64.0, 9.5 / 32.0);
     let sky_dir = direction_of(10.5 / 64.0, 9.5 / 32.0);
     let ratio = env.pdf(sun_dir) / env.pdf(sky_dir);
     let lum = |c: Vec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;

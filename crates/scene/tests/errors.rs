@@ -225,8 +225,10 @@ fn unsupported_primitive_mode_warns() {
     assert!(matches!(e, SceneError::Empty { .. }), "{e:?}");
 }
 
+/// Lights that no node places are not in the scene (and are no longer
+/// "ignored" with a warning: placed ones are loaded, issue 14).
 #[test]
-fn punctual_light_warns_once() {
+fn unplaced_punctual_lights_are_not_loaded() {
     let dir = common::temp_dir("punctual");
     let extra = r#""extensionsUsed": ["KHR_lights_punctual"],
         "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point"}, {"type": "spot", "spot": {}}]}},"#;
@@ -241,8 +243,9 @@ fn punctual_light_warns_once() {
         .iter()
         .filter(|w| w.contains("KHR_lights_punctual"))
         .collect();
-    assert_eq!(w.len(), 1, "{:?}", s.warnings);
+    assert!(w.is_empty(), "{:?}", s.warnings);
     assert!(s.lights.is_empty());
+    assert!(s.punctual.is_empty());
 }
 
 #[test]
