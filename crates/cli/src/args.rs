@@ -71,6 +71,8 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
+// Parsed once per run: the size of `RenderArgs` does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Command {
     /// Render a scene to an image (.png or .exr).
     #[command(after_help = RENDER_AFTER_HELP)]
