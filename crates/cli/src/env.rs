@@ -48,7 +48,7 @@ pub fn apply_env_args(scene: &mut Scene, a: &RenderArgs) -> Result<()> {
 pub fn light_warnings(scene: &Scene, path: &Path, integrator: IntegratorKind) {
     if scene.has_no_light() {
         eprintln!(
-            "warning: {}: the scene has no light (no emissive material, punctual light or environment): the image will be black",
+            "warning: {}: the scene has no light (no emitter, punctual light or environment): the image will be black",
             path.display()
         );
     }
