@@ -138,8 +138,12 @@ pub(crate) fn radiance(
         return l;
     }
 
-    // A ray that escapes ends the path: there is no environment light.
-    while let Some(hit) = intersect(scene, params, &ray) {
+    // A ray that escapes ends the path, after adding the environment (if any).
+    loop {
+        let Some(hit) = intersect(scene, params, &ray) else {
+            l += beta * escaped_radiance(scene, kind, &ray, prev_delta, prev_pdf);
+            break;
+        };
         // Same as `scene.mesh.interaction(&ray, &hit)`, with the cached normal.
         let si = scene
             .mesh
@@ -262,6 +266,42 @@ pub(crate) fn radiance(
     l
 }
 
+/// The environment's radiance seen by a ray that escapes, weighted as
+/// emission is: 1 for BSDF sampling and after the camera or a delta bounce;
+/// 0 for NEE otherwise (light sampling counted it); for MIS the power
+/// heuristic against the environment's light-sampling density (selection included).
+#[inline]
+fn escaped_radiance(
+    scene: &Scene,
+    kind: IntegratorKind,
+    ray: &Ray,
+    prev_delta: bool,
+    prev_pdf: f32,
+) -> Vec3 {
+    let Some(env) = &scene.environment else {
+        return Vec3::ZERO;
+    };
+    let wi = ray.dir.normalize_or_zero();
+    let weight = match kind {
+        IntegratorKind::Bsdf => 1.0,
+        _ if prev_delta => 1.0,
+        IntegratorKind::Nee => 0.0,
+        IntegratorKind::Mis => {
+            let light_pdf = scene.light_pdf_environment(wi);
+            if light_pdf > 0.0 {
+                power_heuristic(1, prev_pdf, 1, light_pdf)
+            } else {
+                1.0 // light sampling never produces this direction
+            }
+        }
+    };
+    if !(weight > 0.0) {
+        return Vec3::ZERO;
+    }
+    let le = env.eval(wi) * weight;
+    if le.is_finite() { le } else { Vec3::ZERO }
+}
+
 /// MIS weight of emission reached by a BSDF-sampled ray of solid-angle density
 /// `bsdf_pdf` from the vertex `sp`, on triangle `prim` at `p_hit`.
 ///
@@ -282,9 +322,7 @@ fn emitter_hit_weight(
         // strategy is the only one, weight 1.
         return 1.0;
     }
-    let light_pdf = scene
-        .lights
-        .pdf_triangle_hit(params.light, &scene.mesh, sp, prim, p_hit);
+    let light_pdf = scene.light_pdf_triangle_hit(params.light, sp, prim, p_hit);
     if !(light_pdf > 0.0) || !light_pdf.is_finite() {
         // Exactly grazing (a set of measure zero; infinite density) or a
         // point the light sampler cannot produce from here.
@@ -352,7 +390,10 @@ fn sample_light(
     if !(weight > 0.0) {
         return Vec3::ZERO;
     }
-    let shadow = if ls.dist.is_finite() {
+    let shadow = if ls.is_delta && ls.dist.is_finite() {
+        // A point or spot light: no surface at the far end to offset from.
+        lumis_geometry::spawn_ray_to_point(si.p, si.p_error, si.ng, ls.p)
+    } else if ls.dist.is_finite() {
         spawn_ray_to(si.p, si.p_error, si.ng, ls.p, ls.p_error, ls.n)
     } else {
         spawn_ray(si.p, si.p_error, si.ng, wi)

@@ -43,18 +43,27 @@ use glam::Vec3;
 use lumis_geometry::{Accel, SurfaceInteraction, TriangleMesh};
 use lumis_materials::{Bsdf, Material, Rgb};
 
+mod all_lights;
 pub mod camera;
+pub mod environment;
+pub mod envmap;
 mod gltf_loader;
 pub mod manifest;
 mod obj_loader;
 mod parts;
+mod punctual;
+pub mod punctual_light;
 pub mod texture;
 
+pub use all_lights::{AnyLightSample, LightEntry, LightSelector};
 pub use camera::Camera;
+pub use environment::{EnvSample, Environment};
+pub use envmap::{EnvOptions, EnvSource};
 /// The light crate, re-exported: `lumis_scene::lights::…` keeps working.
 pub use lumis_lights as lights;
 pub use lumis_lights::{LightOptions, LightSample, LightSampler, ShadingPoint};
 pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
+pub use punctual_light::{PunctualLight, PunctualSample};
 pub use texture::{Texture, Wrap};
 
 /// Options for [`load`].
@@ -151,6 +160,15 @@ pub struct Scene {
     pub defaults: RenderDefaults,
     /// The file it was loaded from (empty for scenes built in code).
     pub path: PathBuf,
+    /// Punctual lights (glTF `KHR_lights_punctual`), world space.
+    pub punctual: Vec<PunctualLight>,
+    /// The environment (none: escaping rays carry nothing). Set it with
+    /// [`Scene::set_environment`], which rebuilds the light selector.
+    pub environment: Option<Environment>,
+    /// Power-proportional choice between triangles, punctual lights and the
+    /// environment (kept in step by [`Scene::set_environment`] /
+    /// [`Scene::rebuild_light_selector`]).
+    pub light_selector: LightSelector,
     /// Where the loading time went.
     pub timings: LoadTimings,
 }
@@ -196,8 +214,70 @@ impl Scene {
             camera: Some(camera),
             warnings: Vec::new(),
             defaults: RenderDefaults::default(),
+            punctual: Vec::new(),
+            environment: None,
         };
         parts.into_scene(Path::new(""))
+    }
+
+    /// Radius of the bounding sphere of the mesh (half the bounding box's
+    /// diagonal), for the power of directional lights and the environment.
+    pub fn bounding_radius(&self) -> f32 {
+        let (min, max) = self.mesh.bounds();
+        let r = 0.5 * (max - min).length();
+        if r.is_finite() { r } else { 0.0 }
+    }
+
+    /// Replace the environment and rebuild the light selector.
+    pub fn set_environment(&mut self, environment: Option<Environment>) {
+        self.environment = environment;
+        self.rebuild_light_selector();
+    }
+
+    /// Rebuild the light selector after changing `lights`, `punctual` or `environment`.
+    pub fn rebuild_light_selector(&mut self) {
+        self.light_selector = LightSelector::build(
+            &self.lights,
+            &self.punctual,
+            self.environment.as_ref(),
+            self.bounding_radius(),
+        );
+    }
+
+    /// True when the scene has a punctual light (a Dirac delta: BSDF sampling alone cannot see it).
+    pub fn has_delta_lights(&self) -> bool {
+        !self.punctual.is_empty()
+    }
+
+    /// True when the scene has no light of any kind (the image will be black).
+    pub fn has_no_light(&self) -> bool {
+        self.light_selector.is_empty()
+    }
+
+    /// Solid-angle density with which [`Scene::sample_light`] would produce
+    /// the point `p_hit` of the emissive triangle `prim` from `sp` (every
+    /// selection probability included; 0 for a triangle that is no light).
+    #[inline]
+    pub fn light_pdf_triangle_hit(
+        &self,
+        opts: LightOptions,
+        sp: &ShadingPoint,
+        prim: u32,
+        p_hit: Vec3,
+    ) -> f32 {
+        self.lights
+            .pdf_triangle_hit(opts, &self.mesh, sp, prim, p_hit)
+            * self.light_selector.p_triangles()
+    }
+
+    /// Solid-angle density with which [`Scene::sample_light`] picks the
+    /// environment direction `wi` (selection included; 0 without one).
+    #[inline]
+    pub fn light_pdf_environment(&self, wi: Vec3) -> f32 {
+        match &self.environment {
+            Some(env) => env.pdf(wi) * self.light_selector.p_environment(),
+            None => 0.0,
+        }
     }
 
     /// The material of triangle `prim` (a default grey if out of range, which a
@@ -234,8 +314,13 @@ impl Scene {
         self.material_of(prim).emission
     }
 
-    /// [`LightSampler::sample`] with the radiance of triangle lights filled
-    /// in (the scene owns materials and emissive textures).
+    /// A light sample of any kind from `sp`: the power-proportional
+    /// [`LightSelector`] picks the emissive triangles (whose
+    /// [`LightSampler`] then picks one in `opts`' mode), a punctual light or
+    /// the environment. The sample's `pdf` includes every selection
+    /// probability (for a punctual light it is that probability alone); the
+    /// radiance of triangle lights is filled in here (the scene owns the
+    /// materials and emissive textures).
     #[inline]
     pub fn sample_light(
         &self,
@@ -244,11 +329,49 @@ impl Scene {
         u_sel: glam::Vec2,
         u_pt: glam::Vec2,
     ) -> Option<LightSample> {
-        let mut ls = self.lights.sample(opts, &self.mesh, sp, u_sel, u_pt)?;
-        if ls.prim != u32::MAX {
-            ls.radiance = self.emission_of(ls.prim);
-        }
-        Some(ls)
+        let any = self.light_selector.sample(
+            &self.lights,
+            opts,
+            &self.mesh,
+            &self.punctual,
+            self.environment.as_ref(),
+            sp,
+            u_sel,
+            u_pt,
+        )?;
+        Some(match any {
+            AnyLightSample::Triangle { mut sample, select } => {
+                if sample.prim != u32::MAX {
+                    sample.radiance = self.emission_of(sample.prim);
+                }
+                sample.pdf *= select;
+                sample
+            }
+            AnyLightSample::Punctual { sample, select } => LightSample {
+                wi: sample.wi,
+                dist: sample.dist,
+                p: sample.p,
+                p_error: Vec3::ZERO,
+                n: Vec3::ZERO,
+                radiance: sample.radiance,
+                pdf: select,
+                is_delta: true,
+                light: u32::MAX,
+                prim: u32::MAX,
+            },
+            AnyLightSample::Environment { sample, select } => LightSample {
+                wi: sample.wi,
+                dist: f32::INFINITY,
+                p: sp.p + sample.wi,
+                p_error: Vec3::ZERO,
+                n: Vec3::ZERO,
+                radiance: sample.radiance,
+                pdf: sample.pdf * select,
+                is_delta: false,
+                light: u32::MAX,
+                prim: u32::MAX,
+            },
+        })
     }
 
     /// Axis-aligned bounds of the scene.
