@@ -66,7 +66,15 @@ fn check(bsdf: Bsdf, wo: Vec3, wi: Vec3, uc: f32, u: Vec2) -> Result<(), TestCas
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(4000))]
+    // Fixed seed and no failure persistence: the same cases on every run,
+    // and nothing written into the source tree (a failure prints its input).
+    #![proptest_config(ProptestConfig {
+        cases: 4000,
+        rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6e6f_6e61_6e01),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn finite_everywhere(

@@ -6,12 +6,14 @@
 //! (SCENES.md, "Lights": π·A·L for a Lambertian emitter of area A, doubled for the
 //! two sides). A light sample is drawn in three steps, as in the seed text:
 //!
-//! 1. an emissive object (mesh instance / OBJ group) from an alias table over
-//!    the objects weighted by their total power, p_obj = Φ_obj / Φ_total;
-//! 2. a triangle in it from that object's alias table, p_tri = Φ_tri / Φ_obj;
+//! 1. an emissive object (mesh instance / OBJ group) with p_obj = Φ_obj / Φ_total;
+//! 2. a triangle in it, p_tri = Φ_tri / Φ_obj;
 //! 3. a uniform point on the triangle (parallelogram method), density 1/A.
 //!
-//! The area density of the point is therefore
+//! Steps 1 and 2 are one exact draw from a single alias table over all
+//! emissive triangles weighted by Φ_tri (same law, p_obj · p_tri =
+//! Φ_tri / Φ_total): two chained one-`f32` draws were not exact for large
+//! tables. The area density of the point is therefore
 //! p_A = p_obj · p_tri / A = Φ_tri / (Φ_total · A) = 2π·lum(L_e) / Φ_total,
 //! which [`LightSampler::pdf_area`] returns for any triangle so that MIS can
 //! weight a BSDF-sampled hit on an emitter. Triangles with Φ = 0 (zero area or
@@ -61,13 +63,8 @@ pub struct LightSample {
 struct EmissiveObject {
     /// Mesh object id (index into `TriangleMesh::object_names`).
     object: u32,
-    /// Emissive triangles of the object with Φ > 0, in the table's order.
+    /// Emissive triangles of the object with Φ > 0.
     prims: Vec<u32>,
-    /// Unit geometric normal of each of `prims` (`TriangleMesh::point_on`'s,
-    /// cached: it does not depend on the sampled point).
-    normals: Vec<Vec3>,
-    /// Alias table over `prims` weighted by Φ.
-    table: AliasTable,
     /// Σ Φ over `prims`.
     power: f64,
 }
@@ -76,8 +73,14 @@ struct EmissiveObject {
 #[derive(Clone, Debug, Default)]
 pub struct LightSampler {
     objects: Vec<EmissiveObject>,
-    /// Alias table over `objects` weighted by their power; `None` without emitters.
-    object_table: Option<AliasTable>,
+    /// Alias table over every emissive triangle (objects in order) weighted
+    /// by Φ; `None` without emitters.
+    table: Option<AliasTable>,
+    /// The triangle of each table entry.
+    table_prims: Vec<u32>,
+    /// Unit geometric normal of each of `table_prims` (`TriangleMesh::point_on`'s,
+    /// cached: it does not depend on the sampled point).
+    table_normals: Vec<Vec3>,
     /// Per triangle of the mesh: its area density p_A (0 for non-emitters).
     prim_pdf: Vec<f32>,
     total_power: f64,
@@ -120,73 +123,59 @@ impl LightSampler {
         }
 
         let mut objects = Vec::with_capacity(by_object.len());
+        let mut table_prims = Vec::new();
+        let mut table_weights = Vec::new();
         for (object, prims, weights) in by_object {
-            // Weights are positive and finite, so construction cannot fail; skip the
-            // object defensively if it does rather than panic.
-            let Ok(table) = AliasTable::new(&weights) else {
-                continue;
-            };
             let power = weights.iter().sum();
-            let normals = prims
-                .iter()
-                .map(|&prim| mesh.point_on(prim, Vec3::X).2)
-                .collect();
+            table_prims.extend_from_slice(&prims);
+            table_weights.extend_from_slice(&weights);
             objects.push(EmissiveObject {
                 object,
                 prims,
-                normals,
-                table,
                 power,
             });
         }
-        let object_weights: Vec<f64> = objects.iter().map(|o| o.power).collect();
-        let object_table = if objects.is_empty() {
-            None
-        } else {
-            AliasTable::new(&object_weights).ok()
-        };
-        let total_power: f64 = object_weights.iter().sum();
+        let table_normals = table_prims
+            .iter()
+            .map(|&prim| mesh.point_on(prim, Vec3::X).2)
+            .collect();
+        // Weights are positive and finite, so construction cannot fail
+        // (`None` without emitters).
+        let table = AliasTable::new(&table_weights).ok();
+        let total_power: f64 = objects.iter().map(|o| o.power).sum();
 
         let mut prim_pdf = vec![0.0f32; n];
         let mut num_emissive_triangles = 0;
-        if object_table.is_some() && total_power > 0.0 {
-            for o in &objects {
-                let p_obj = o.power / total_power;
-                for &prim in &o.prims {
-                    let area = mesh.area(prim) as f64;
-                    let phi = triangle_power(
-                        mesh.area(prim),
-                        materials[mesh.material[prim as usize] as usize].emission,
-                    );
-                    let p_tri = phi / o.power;
-                    let pdf = p_obj * p_tri / area;
-                    prim_pdf[prim as usize] = if pdf.is_finite() { pdf as f32 } else { 0.0 };
-                    num_emissive_triangles += 1;
-                }
+        if let Some(table) = &table {
+            for (k, &prim) in table_prims.iter().enumerate() {
+                // The table's exact selection probability (= Φ_tri/Φ_total to
+                // within 2^-32 of a column), over the area.
+                let pdf = table.pdf_f64(k) / mesh.area(prim) as f64;
+                prim_pdf[prim as usize] = if pdf.is_finite() { pdf as f32 } else { 0.0 };
+                num_emissive_triangles += 1;
             }
         }
         LightSampler {
             objects,
-            object_table,
+            table,
+            table_prims,
+            table_normals,
             prim_pdf,
             total_power,
             num_emissive_triangles,
         }
     }
 
-    /// Sample a point on an emitter: `u_light.x` selects the object through the
-    /// object alias table, `u_light.y` the triangle through the object's table,
-    /// `u_point` a uniform point on the triangle. `None` when the scene has no
+    /// Sample a point on an emitter: `u_light` selects the triangle (object and
+    /// triangle in one exact alias draw), `u_point` a uniform point on it. `None` when the scene has no
     /// emitter (or `mesh` is not the mesh the sampler was built from).
     ///
     /// The returned `pdf_area` equals [`LightSampler::pdf_area`]`(prim)`.
     #[inline]
     pub fn sample(&self, mesh: &TriangleMesh, u_light: Vec2, u_point: Vec2) -> Option<LightSample> {
-        let table = self.object_table.as_ref()?;
-        let obj = self.objects.get(table.sample_one(u_light.x))?;
-        let k = obj.table.sample_one(u_light.y);
-        let prim = *obj.prims.get(k)?;
-        let n = *obj.normals.get(k)?;
+        let k = self.table.as_ref()?.sample(u_light.x, u_light.y);
+        let prim = *self.table_prims.get(k)?;
+        let n = *self.table_normals.get(k)?;
         if prim as usize >= mesh.triangles.len() {
             return None;
         }
@@ -217,7 +206,7 @@ impl LightSampler {
     /// No emitter at all.
     #[inline]
     pub fn is_empty(&self) -> bool {
-        self.object_table.is_none()
+        self.table.is_none()
     }
 
     /// Σ Φ over every emissive triangle (W).
