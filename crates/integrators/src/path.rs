@@ -89,6 +89,20 @@ impl PathParams {
             false
         }
     }
+
+    /// Factor of a contribution (1 unless a `Scale*` bias is injected).
+    #[inline(always)]
+    fn bias_factor(&self, _b: BiasKind) -> f32 {
+        #[cfg(feature = "bias-injection")]
+        match (self.bias, _b) {
+            (Bias::ScaleLightSample { permille }, BiasKind::LightSample)
+            | (Bias::ScaleBsdfHit { permille }, BiasKind::BsdfHit) => {
+                return 1.0 + permille as f32 / 1000.0;
+            }
+            _ => {}
+        }
+        1.0
+    }
 }
 
 /// Internal mirror of `Bias` that exists in every build, so the hot loop has no `cfg`s.
@@ -97,6 +111,8 @@ enum BiasKind {
     NeeDouble,
     NeeNoPdf,
     MisUnweightedHit,
+    LightSample,
+    BsdfHit,
 }
 
 /// Russian roulette starts on the vertex that ends this segment.
@@ -164,6 +180,11 @@ pub(crate) fn radiance(
                 }
             };
             if weight > 0.0 {
+                let weight = if prev_delta {
+                    weight
+                } else {
+                    weight * params.bias_factor(BiasKind::BsdfHit)
+                };
                 l += beta * (weight * scene.emission(&si));
             }
         }
@@ -347,5 +368,5 @@ fn sample_light(
     if occluded(scene, params, &shadow) {
         return Vec3::ZERO;
     }
-    le * f * (g_over_pdf * weight)
+    le * f * (g_over_pdf * weight * params.bias_factor(BiasKind::LightSample))
 }

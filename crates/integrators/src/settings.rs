@@ -144,4 +144,16 @@ pub enum Bias {
     /// MIS gives emission hit by a BSDF-sampled ray weight 1 (forgets the
     /// power heuristic there), so the weights no longer sum to 1.
     MisUnweightedEmitterHit,
+    /// Every light-sample (NEE) contribution times `1 + permille/1000`
+    /// (the realistic small bug the power tests must catch at 2 %).
+    ScaleLightSample {
+        /// Excess in parts per thousand (20 = +2 %).
+        permille: u32,
+    },
+    /// Every emission found by a BSDF-sampled ray (after a non-delta
+    /// bounce) times `1 + permille/1000`.
+    ScaleBsdfHit {
+        /// Excess in parts per thousand (20 = +2 %).
+        permille: u32,
+    },
 }
