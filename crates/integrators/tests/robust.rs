@@ -27,7 +27,15 @@ fn material(kind: u8, a: f32, b: f32, emit: f32) -> Material {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    // Fixed seed and no failure persistence: the same cases on every run,
+    // and nothing written into the source tree (a failure prints its input).
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x726f_6275_7374),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn random_scenes_render_finite(
