@@ -328,7 +328,13 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
     // (from the progress callback), so the first Ctrl-C lets the pass in
     // progress finish instead of leaving some tiles a sample ahead.
     let stop = AtomicBool::new(false);
+    // Without a terminal (scripts, tests) one line says the first pass is
+    // done: a ready signal for whoever waits to interrupt the render.
+    let announce_first_pass = AtomicBool::new(!a.quiet && !std::io::stderr().is_terminal());
     let result: RenderResult = lumis_integrators::render(&scene, &settings, budget, &stop, |p| {
+        if p.passes >= 1 && announce_first_pass.swap(false, Ordering::SeqCst) {
+            eprintln!("first pass done");
+        }
         let secs = p.elapsed.as_secs_f64();
         pb.set_position((p.fraction.clamp(0.0, 1.0) * 1000.0) as u64);
         pb.set_message(format!(

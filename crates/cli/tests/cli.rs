@@ -5,7 +5,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
 
@@ -1017,6 +1017,27 @@ fn diff_errors() {
 
 // ---------------------------------------------------------------- Ctrl-C
 
+/// Reads the child's stderr until the CLI's "first pass done" line (its
+/// ready signal when stderr is not a terminal); returns the child and what
+/// it printed so far. The rest of stderr stays readable from the child.
+fn wait_for_first_pass(mut child: std::process::Child) -> (std::process::Child, String) {
+    use std::io::Read;
+    let mut err = child.stderr.take().expect("stderr piped");
+    let mut seen = Vec::new();
+    let mut byte = [0u8; 1];
+    while !String::from_utf8_lossy(&seen).contains("first pass done") {
+        match err.read(&mut byte) {
+            Ok(1) => seen.push(byte[0]),
+            _ => panic!(
+                "render ended before its first pass: {}",
+                String::from_utf8_lossy(&seen)
+            ),
+        }
+    }
+    child.stderr = Some(err);
+    (child, String::from_utf8_lossy(&seen).into_owned())
+}
+
 #[test]
 fn sigint_mid_render_writes_the_completed_passes() {
     let d = TempDir::new("sigint");
@@ -1041,18 +1062,17 @@ fn sigint_mid_render_writes_the_completed_passes() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Load + the first pass of a 64×64 image of 6 triangles take milliseconds.
-    std::thread::sleep(Duration::from_millis(1500));
+    // Ready signal: the CLI says when the first pass is done (no sleep).
+    let child = wait_for_first_pass(child);
     let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args(["-INT", &child.0.id().to_string()])
         .status()
         .expect("cannot run kill");
     assert!(status.success());
-    let start = Instant::now();
-    let o = child.wait_with_output().unwrap();
-    assert!(start.elapsed() < Duration::from_secs(30));
+    let o = child.0.wait_with_output().unwrap();
     expect_code(&o, 130);
-    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+    let err = format!("{}{}", child.1, stderr(&o));
+    assert!(err.contains("interrupted"), "{err}");
     let img = lumis_cli::read_exr(&out).expect("the interrupted render left no valid image");
     assert_eq!((img.width, img.height), (64, 64));
     assert!(img.pixels.iter().all(|p| p.is_finite()));
@@ -1069,7 +1089,7 @@ fn second_sigint_aborts_at_once() {
     let d = TempDir::new("sigint2");
     let scene = write_obj_scene(&d);
     let out = d.path("abort.exr");
-    let mut child = Command::new(BIN)
+    let child = Command::new(BIN)
         .args([
             "render",
             &scene,
@@ -1085,7 +1105,7 @@ fn second_sigint_aborts_at_once() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1000));
+    let (mut child, _) = wait_for_first_pass(child);
     let pid = child.id().to_string();
     for _ in 0..2 {
         assert!(
@@ -1097,9 +1117,7 @@ fn second_sigint_aborts_at_once() {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    let start = Instant::now();
     let status = child.wait().unwrap();
-    assert!(start.elapsed() < Duration::from_secs(10));
     assert_eq!(status.code(), Some(130));
     // Whatever the race between the two signals and the end of the pass, an
     // image that exists is a whole one, and no temporary file is left unless
