@@ -88,8 +88,6 @@ pub struct Cli {
 // Parsed once per process: the size of the largest variant does not matter.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
-// Parsed once per run: the size of `RenderArgs` does not matter.
-#[allow(clippy::large_enum_variant)]
 pub enum Command {
     /// Render a scene to an image (.png or .exr).
     #[command(after_help = RENDER_AFTER_HELP)]
