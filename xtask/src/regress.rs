@@ -56,8 +56,12 @@ impl Mode {
             budgets: vec![16.0, 64.0],
             strip_budget: 64.0,
             bias_width: 64,
+            // 8 batches of 128 rays/px (8 of 64 before Sobol became the
+            // default): BSDF sampling of veach-mis's tiny lights is
+            // heavy-tailed, and at 64 rays/px its batches miss the rare paths
+            // (7 of 64 blocks rejected, 5 allowed; 16 batches of 32 were worse).
             bias_batches: 8,
-            bias_budget: 64.0,
+            bias_budget: 128.0,
             bias_block: 8,
         }
     }
