@@ -48,6 +48,11 @@ struct Stats {
     seconds: f64,
     /// Scene loading time in seconds, BVH and light sampler build included.
     load_seconds: f64,
+    /// `load_seconds` split: reading, parsing and validating the file(s)
+    /// (the environment included), the BVH build, the light tables.
+    load_parse_seconds: f64,
+    load_bvh_seconds: f64,
+    load_lights_seconds: f64,
     rays_camera: u64,
     rays_extension: u64,
     rays_shadow: u64,
@@ -404,6 +409,9 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             passes: result.passes,
             seconds,
             load_seconds,
+            load_parse_seconds: scene.timings.parse.as_secs_f64(),
+            load_bvh_seconds: scene.timings.bvh.as_secs_f64(),
+            load_lights_seconds: scene.timings.lights.as_secs_f64(),
             rays_camera: counts.camera,
             rays_extension: counts.extension,
             rays_shadow: counts.shadow,

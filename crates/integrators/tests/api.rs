@@ -84,6 +84,33 @@ fn deterministic_across_thread_counts() {
     }
 }
 
+/// More threads than cores and tiles of uneven cost: 7 threads give the
+/// same bits as 1, for both samplers (35 tiles, partial ones on both axes).
+#[test]
+fn seven_threads_equal_one() {
+    let scene = cornell(Cornell::Glass);
+    for sampler in [
+        lumis_integrators::SamplerKind::Sobol,
+        lumis_integrators::SamplerKind::Independent,
+    ] {
+        let mut s = settings(IntegratorKind::Mis, 100, UNBOUNDED_DEPTH, 7);
+        s.height = 72;
+        s.sampler = sampler;
+        s.threads = 1;
+        let a = render_spp(&scene, s, 2);
+        s.threads = 7;
+        let b = render_spp(&scene, s, 2);
+        assert!(a.mean().max_element() > 0.0);
+        for (pa, pb) in a.pixels.iter().zip(&b.pixels) {
+            assert_eq!(
+                pa.to_array().map(f32::to_bits),
+                pb.to_array().map(f32::to_bits),
+                "{sampler:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn spp_budget_counts_and_progress() {
     let scene = cornell(Cornell::SmallLight { half: 0.2 });
