@@ -17,19 +17,6 @@ use lumis_scene::{Camera, Scene};
 
 const Z: f64 = 5.0;
 
-/// Mean and standard error of the mean of the pixels' luminance-free average (mean of channels).
-fn mean_se(image: &Image) -> (f64, f64) {
-    let v: Vec<f64> = image
-        .pixels
-        .iter()
-        .map(|p| (p.x as f64 + p.y as f64 + p.z as f64) / 3.0)
-        .collect();
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
-
 fn check(what: &str, image: &Image, expected: f64, slack: f64) {
     assert_finite(image, what);
     let (m, se) = mean_se(image);

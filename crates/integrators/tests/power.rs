@@ -17,7 +17,7 @@ mod common;
 use common::*;
 use glam::Vec3;
 use lumis_geometry::TriangleMesh;
-use lumis_integrators::{Bias, Image, IntegratorKind};
+use lumis_integrators::{Bias, IntegratorKind};
 use lumis_materials::{Bsdf, Material, Rgb};
 use lumis_scene::{Camera, Scene};
 use statrs::distribution::{ContinuousCDF, Normal};
@@ -72,19 +72,6 @@ fn floor_scene() -> (Scene, f64) {
     let scene = Scene::new(mesh, materials, vec![], camera).unwrap();
     let f = 4.0 * form_factor_corner(A as f64 / 2.0, A as f64 / 2.0, H as f64);
     (scene, RHO as f64 * L as f64 * f)
-}
-
-/// Mean and standard error of the per-pixel means (channel average).
-fn mean_se(image: &Image) -> (f64, f64) {
-    let v: Vec<f64> = image
-        .pixels
-        .iter()
-        .map(|p| (p.x as f64 + p.y as f64 + p.z as f64) / 3.0)
-        .collect();
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
 }
 
 /// z statistic of the image mean against `expected`.

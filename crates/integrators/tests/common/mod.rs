@@ -358,3 +358,17 @@ pub fn load_generated(name: &str) -> Option<Scene> {
             .unwrap_or_else(|e| panic!("{}: {e}", path.display())),
     )
 }
+
+/// Mean of the pixels' channel averages and the standard error of that mean
+/// (pixels as independent samples: each is its own estimate).
+pub fn mean_se(image: &Image) -> (f64, f64) {
+    let v: Vec<f64> = image
+        .pixels
+        .iter()
+        .map(|p| (p.x as f64 + p.y as f64 + p.z as f64) / 3.0)
+        .collect();
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
