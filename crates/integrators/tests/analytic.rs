@@ -58,25 +58,6 @@ fn furnace_sphere(albedo: f32, le: f32, inward: bool, shading_normals: bool, sub
     Scene::new(mesh, vec![m], vec![], camera).unwrap()
 }
 
-fn furnace_cube(albedo: f32, le: f32) -> Scene {
-    let mut mesh = TriangleMesh::new();
-    cuboid(
-        &mut mesh,
-        Mat4::from_scale(Vec3::new(1.0, 0.7, 1.3)),
-        0,
-        "box",
-    );
-    let mut m = Material::new("wall", Bsdf::diffuse(Rgb::splat(albedo)).unwrap());
-    m.emission = Rgb::splat(le);
-    let camera = Camera::look_at(
-        Vec3::new(0.2, 0.1, 0.3),
-        Vec3::new(-1.0, -0.3, -0.4),
-        Vec3::Y,
-        90.0,
-    );
-    Scene::new(mesh, vec![m], vec![], camera).unwrap()
-}
-
 /// Furnace: inside a closed diffuse enclosure of albedo ρ whose walls all
 /// emit L_e, the radiance is L_e·Σρᵏ = L_e/(1 − ρ) in every direction
 /// (unbounded depth, Russian roulette).
@@ -93,7 +74,7 @@ fn furnace_radiance_is_le_over_one_minus_albedo() {
             "flat sphere, inward winding",
             furnace_sphere(rho, le, true, false, 2),
         ),
-        ("box", furnace_cube(rho, le)),
+        ("box", furnace_box(rho, le)),
     ];
     for (name, scene) in &scenes {
         for kind in IntegratorKind::ALL {
@@ -125,16 +106,6 @@ fn furnace_with_shading_normals_is_close() {
     }
 }
 
-/// Point form factor from a differential area to a parallel rectangle
-/// `x × y` whose corner is straight above it at height `h`
-/// (Howell's catalogue, C-11): F = 1/(2π)·[X/√(1+X²)·atan(Y/√(1+X²)) + Y/√(1+Y²)·atan(X/√(1+Y²))],
-/// X = x/h, Y = y/h.
-fn form_factor_corner(x: f64, y: f64, h: f64) -> f64 {
-    let (a, b) = (x / h, y / h);
-    let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
-    (a / sa * (b / sa).atan() + b / sb * (a / sb).atan()) / (2.0 * std::f64::consts::PI)
-}
-
 /// A diffuse floor (albedo ρ) under a parallel square emitter of side `a`
 /// (radiance L) centred at height `h`: at the point below the centre,
 /// E = π·L·F with F = 4·F_corner(a/2, a/2, h), and L_out = ρ/π·E = ρ·L·F.
@@ -143,30 +114,7 @@ fn form_factor_corner(x: f64, y: f64, h: f64) -> f64 {
 /// D = 1 is black.
 #[test]
 fn floor_under_square_light_matches_form_factor() {
-    let (a, h, l, rho) = (1.0f32, 0.8f32, 3.0f32, 0.7f32);
-    let mut mesh = TriangleMesh::new();
-    quad(
-        &mut mesh,
-        Vec3::ZERO,
-        Vec3::Z * 20.0,
-        Vec3::X * 20.0,
-        0,
-        "floor",
-    );
-    quad(
-        &mut mesh,
-        Vec3::new(0.0, h, 0.0),
-        Vec3::X * (a / 2.0),
-        Vec3::Z * (a / 2.0),
-        1,
-        "light",
-    );
-    let materials = vec![diffuse("floor", rho), emitter("light", Rgb::splat(l))];
-    let mut camera = Camera::look_at(Vec3::new(0.0, 0.5 * h, 0.0), Vec3::ZERO, Vec3::Z, 1.0);
-    camera.yfov = 1e-3;
-    let scene = Scene::new(mesh, materials, vec![], camera).unwrap();
-    let f = 4.0 * form_factor_corner(a as f64 / 2.0, a as f64 / 2.0, h as f64);
-    let expected = rho as f64 * l as f64 * f;
+    let (scene, expected) = square_light_floor(1.0, 0.8, 3.0, 0.7, 1e-3);
     for kind in IntegratorKind::ALL {
         let img = render_spp(&scene, settings(kind, 8, 2, 3), 256);
         check(&format!("form factor {kind}"), &img, expected, 1e-4);

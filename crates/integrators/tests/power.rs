@@ -15,11 +15,8 @@
 mod common;
 
 use common::*;
-use glam::Vec3;
-use lumis_geometry::TriangleMesh;
 use lumis_integrators::{Bias, IntegratorKind};
-use lumis_materials::{Bsdf, Material, Rgb};
-use lumis_scene::{Camera, Scene};
+use lumis_scene::Scene;
 use statrs::distribution::{ContinuousCDF, Normal};
 
 /// Checks of this file that must pass (one per integrator).
@@ -32,47 +29,10 @@ fn z_crit() -> f64 {
     Normal::standard().inverse_cdf(1.0 - a / 2.0)
 }
 
-/// Point form factor from a differential area to a parallel rectangle
-/// `x × y` whose corner is straight above it at height `h` (Howell C-11).
-fn form_factor_corner(x: f64, y: f64, h: f64) -> f64 {
-    let (a, b) = (x / h, y / h);
-    let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
-    (a / sa * (b / sa).atan() + b / sb * (a / sb).atan()) / (2.0 * std::f64::consts::PI)
-}
-
 const A: f32 = 1.0; // emitter side
 const H: f32 = 0.6; // its height
 const L: f32 = 2.0; // its radiance
 const RHO: f32 = 0.7; // floor albedo
-
-fn floor_scene() -> (Scene, f64) {
-    let mut mesh = TriangleMesh::new();
-    quad(
-        &mut mesh,
-        Vec3::ZERO,
-        Vec3::Z * 20.0,
-        Vec3::X * 20.0,
-        0,
-        "floor",
-    );
-    quad(
-        &mut mesh,
-        Vec3::new(0.0, H, 0.0),
-        Vec3::X * (A / 2.0),
-        Vec3::Z * (A / 2.0),
-        1,
-        "light",
-    );
-    let materials = vec![
-        Material::new("floor", Bsdf::diffuse(Rgb::splat(RHO)).unwrap()),
-        emitter("light", Rgb::splat(L)),
-    ];
-    let mut camera = Camera::look_at(Vec3::new(0.0, 0.5 * H, 0.0), Vec3::ZERO, Vec3::Z, 1.0);
-    camera.yfov = 1e-4;
-    let scene = Scene::new(mesh, materials, vec![], camera).unwrap();
-    let f = 4.0 * form_factor_corner(A as f64 / 2.0, A as f64 / 2.0, H as f64);
-    (scene, RHO as f64 * L as f64 * f)
-}
 
 /// z statistic of the image mean against `expected`.
 fn z_of(
@@ -107,7 +67,7 @@ fn spp(kind: IntegratorKind) -> u32 {
 
 #[test]
 fn two_percent_scalings_are_rejected_on_a_diffuse_floor() {
-    let (scene, expected) = floor_scene();
+    let (scene, expected) = square_light_floor(A, H, L, RHO, 1e-4);
     let zc = z_crit();
     for (k, kind) in IntegratorKind::ALL.into_iter().enumerate() {
         let seed = 100 + k as u64;

@@ -9,11 +9,8 @@
 mod common;
 
 use common::*;
-use glam::{Mat4, Vec3};
-use lumis_geometry::TriangleMesh;
 use lumis_integrators::{Bias, Image, IntegratorKind, RenderSettings, SamplerKind};
-use lumis_materials::{Bsdf, Material, Rgb};
-use lumis_scene::{Camera, Scene};
+use lumis_scene::Scene;
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
 const SIZE: u32 = 32;
@@ -124,27 +121,6 @@ fn check(what: &str, image: &Image, expected: f64, slack: f64) {
     );
 }
 
-/// A closed diffuse box of albedo ρ whose walls emit L_e: radiance L_e/(1 − ρ)
-/// everywhere at unbounded depth, L_e·(1 − ρ^D)/(1 − ρ) at depth D.
-fn furnace_box(albedo: f32, le: f32) -> Scene {
-    let mut mesh = TriangleMesh::new();
-    cuboid(
-        &mut mesh,
-        Mat4::from_scale(Vec3::new(1.0, 0.7, 1.3)),
-        0,
-        "box",
-    );
-    let mut m = Material::new("wall", Bsdf::diffuse(Rgb::splat(albedo)).unwrap());
-    m.emission = Rgb::splat(le);
-    let camera = Camera::look_at(
-        Vec3::new(0.2, 0.1, 0.3),
-        Vec3::new(-1.0, -0.3, -0.4),
-        Vec3::Y,
-        90.0,
-    );
-    Scene::new(mesh, vec![m], vec![], camera).unwrap()
-}
-
 #[test]
 fn furnace_with_both_samplers() {
     let (rho, le) = (0.6f32, 0.8f32);
@@ -174,47 +150,9 @@ fn furnace_with_both_samplers() {
     }
 }
 
-/// Point form factor from a differential area to a parallel rectangle whose
-/// corner is above it at height h (Howell's catalogue, C-11).
-fn form_factor_corner(x: f64, y: f64, h: f64) -> f64 {
-    let (a, b) = (x / h, y / h);
-    let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
-    (a / sa * (b / sa).atan() + b / sb * (a / sb).atan()) / (2.0 * std::f64::consts::PI)
-}
-
-/// A diffuse floor (albedo ρ = 0.7) under a parallel square emitter (side 1,
-/// radiance 3, height 0.8), seen straight down at the point below the centre
-/// with a tiny field of view: every pixel estimates ρ·L·F (D = 2).
-fn form_factor_scene() -> (Scene, f64) {
-    let (a, h, l, rho) = (1.0f32, 0.8f32, 3.0f32, 0.7f32);
-    let mut mesh = TriangleMesh::new();
-    quad(
-        &mut mesh,
-        Vec3::ZERO,
-        Vec3::Z * 20.0,
-        Vec3::X * 20.0,
-        0,
-        "floor",
-    );
-    quad(
-        &mut mesh,
-        Vec3::new(0.0, h, 0.0),
-        Vec3::X * (a / 2.0),
-        Vec3::Z * (a / 2.0),
-        1,
-        "light",
-    );
-    let materials = vec![diffuse("floor", rho), emitter("light", Rgb::splat(l))];
-    let mut camera = Camera::look_at(Vec3::new(0.0, 0.5 * h, 0.0), Vec3::ZERO, Vec3::Z, 1.0);
-    camera.yfov = 1e-3;
-    let scene = Scene::new(mesh, materials, vec![], camera).unwrap();
-    let expected = rho as f64 * l as f64 * 4.0 * form_factor_corner(0.5, 0.5, h as f64);
-    (scene, expected)
-}
-
 #[test]
 fn form_factor_with_both_samplers() {
-    let (scene, expected) = form_factor_scene();
+    let (scene, expected) = square_light_floor(1.0, 0.8, 3.0, 0.7, 1e-3);
     for sampler in SamplerKind::ALL {
         for kind in IntegratorKind::ALL {
             // 100 spp: not a power of two.
@@ -235,7 +173,7 @@ fn form_factor_with_both_samplers() {
 /// bound), and they are not identical.
 #[test]
 fn replicas_with_different_seeds_are_independent() {
-    let (scene, _) = form_factor_scene();
+    let (scene, _) = square_light_floor(1.0, 0.8, 3.0, 0.7, 1e-3);
     let pairs = [(1u64, 2u64), (7, 8), (100, 1100)];
     let tests = pairs.len() * SamplerKind::ALL.len() * IntegratorKind::ALL.len();
     let z = Normal::standard()

@@ -372,3 +372,67 @@ pub fn mean_se(image: &Image) -> (f64, f64) {
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
     (m, (var / n).sqrt())
 }
+
+/// Point form factor from a differential area to a parallel rectangle
+/// `x × y` whose corner is straight above it at height `h`
+/// (Howell's catalogue, C-11): F = 1/(2π)·[X/√(1+X²)·atan(Y/√(1+X²)) + Y/√(1+Y²)·atan(X/√(1+Y²))],
+/// X = x/h, Y = y/h.
+pub fn form_factor_corner(x: f64, y: f64, h: f64) -> f64 {
+    let (a, b) = (x / h, y / h);
+    let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
+    (a / sa * (b / sa).atan() + b / sb * (a / sb).atan()) / (2.0 * std::f64::consts::PI)
+}
+
+/// A diffuse floor (albedo `rho`) under a parallel square emitter of side `a`
+/// (radiance `l`) centred at height `h`, seen straight down at the point below
+/// the centre with a field of view of `yfov` radians. Returns the scene and
+/// the exact radiance every pixel estimates at depth 2: at that point
+/// E = π·L·F with F = 4·F_corner(a/2, a/2, h), so L_out = ρ/π·E = ρ·L·F. Only
+/// paths of exactly 2 segments exist (D = 1 is black).
+pub fn square_light_floor(a: f32, h: f32, l: f32, rho: f32, yfov: f32) -> (Scene, f64) {
+    let mut mesh = TriangleMesh::new();
+    quad(
+        &mut mesh,
+        Vec3::ZERO,
+        Vec3::Z * 20.0,
+        Vec3::X * 20.0,
+        0,
+        "floor",
+    );
+    quad(
+        &mut mesh,
+        Vec3::new(0.0, h, 0.0),
+        Vec3::X * (a / 2.0),
+        Vec3::Z * (a / 2.0),
+        1,
+        "light",
+    );
+    let materials = vec![diffuse("floor", rho), emitter("light", Rgb::splat(l))];
+    let mut camera = Camera::look_at(Vec3::new(0.0, 0.5 * h, 0.0), Vec3::ZERO, Vec3::Z, 1.0);
+    camera.yfov = yfov;
+    let scene = Scene::new(mesh, materials, vec![], camera).unwrap();
+    let f = 4.0 * form_factor_corner(a as f64 / 2.0, a as f64 / 2.0, h as f64);
+    (scene, rho as f64 * l as f64 * f)
+}
+
+/// A closed diffuse box of albedo ρ whose walls emit L_e, seen from inside:
+/// radiance L_e/(1 − ρ) everywhere at unbounded depth, L_e·(1 − ρ^D)/(1 − ρ)
+/// at depth D.
+pub fn furnace_box(albedo: f32, le: f32) -> Scene {
+    let mut mesh = TriangleMesh::new();
+    cuboid(
+        &mut mesh,
+        Mat4::from_scale(Vec3::new(1.0, 0.7, 1.3)),
+        0,
+        "box",
+    );
+    let mut m = Material::new("wall", Bsdf::diffuse(Rgb::splat(albedo)).unwrap());
+    m.emission = Rgb::splat(le);
+    let camera = Camera::look_at(
+        Vec3::new(0.2, 0.1, 0.3),
+        Vec3::new(-1.0, -0.3, -0.4),
+        Vec3::Y,
+        90.0,
+    );
+    Scene::new(mesh, vec![m], vec![], camera).unwrap()
+}
