@@ -232,14 +232,18 @@ pub(crate) fn radiance(
             ns,
             cos_warp: !bsdf.is_delta(),
         };
-        let [a0, a1, a2, a3] = sampler.next_4d(); // group A
-        let u_light = glam::Vec2::new(a0, a1);
-        let u_point = glam::Vec2::new(a2, a3);
         if use_light_sampling && !bsdf.is_delta() {
+            let [a0, a1, a2, a3] = sampler.next_4d(); // group A
+            let u_light = glam::Vec2::new(a0, a1);
+            let u_point = glam::Vec2::new(a2, a3);
             l += beta
                 * sample_light(
                     scene, params, &si, &sp, &bsdf, &frame, wo_local, u_light, u_point, counts,
                 );
+        } else {
+            // No light sample here (BSDF integrator, delta vertex): keep the
+            // layout, but don't compute group A's scrambles.
+            sampler.skip_4d();
         }
 
         // --- BSDF sampling: the extension ray.

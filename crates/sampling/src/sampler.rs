@@ -285,4 +285,20 @@ impl PixelSampler {
             }
         }
     }
+
+    /// Move past one 4D group without computing it, for a vertex that does
+    /// not use it: every number drawn afterwards is the same as after
+    /// [`PixelSampler::next_4d`] (the independent stream still advances by
+    /// four numbers, so it stays today's PCG32 stream).
+    #[inline]
+    pub fn skip_4d(&mut self) {
+        match self.kind {
+            SamplerKind::Independent => {
+                for _ in 0..4 {
+                    self.rng.next_u32();
+                }
+            }
+            SamplerKind::Sobol => self.dim = self.dim.next_multiple_of(4) + 4,
+        }
+    }
 }

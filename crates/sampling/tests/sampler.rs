@@ -317,3 +317,22 @@ fn kinds_parse_and_print() {
     let e = "stratified".parse::<SamplerKind>().unwrap_err();
     assert!(e.to_string().contains("stratified"), "{e}");
 }
+
+/// `skip_4d` moves past a group exactly as `next_4d` does: the numbers that
+/// follow are bit-identical, for both samplers, also after a partial group.
+#[test]
+fn skip_4d_keeps_the_layout() {
+    for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+        for i in [0u64, 1, 5, 70_000] {
+            let mut a = PixelSampler::new(kind, 9, 1234, i);
+            let mut b = a;
+            let _ = a.next_1d(); // a partial camera group
+            let _ = b.next_1d();
+            let _ = a.next_4d();
+            b.skip_4d();
+            for _ in 0..6 {
+                assert_eq!(a.next_4d().map(f32::to_bits), b.next_4d().map(f32::to_bits));
+            }
+        }
+    }
+}
