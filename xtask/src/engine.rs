@@ -6,7 +6,10 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::{Context, Result, anyhow};
-use lumis_integrators::{Budget, IntegratorKind, RenderSettings, SamplerKind, render};
+use lumis_integrators::{
+    Budget, IntegratorKind, LightOptions, LightSampling, LightSelection, RenderSettings,
+    SamplerKind, render,
+};
 use lumis_scene::{LoadOptions, Scene};
 
 use crate::imageio::Img;
@@ -18,22 +21,60 @@ pub const INTEGRATORS: [IntegratorKind; 3] = IntegratorKind::ALL;
 /// Path length of every xtask render unless the scene says otherwise.
 pub const DEFAULT_MAX_DEPTH: u32 = 8;
 
-/// The samplers compared, in report order: the default first (its runs keep
+/// One configuration of the renderer's sampling choices besides the
+/// integrator: the sampler and the light sampling/selection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Variant {
+    pub sampler: SamplerKind,
+    pub light: LightOptions,
+    /// Suffix of the run name (`mis-independent`); empty for the default.
+    pub suffix: &'static str,
+}
+
+impl Variant {
+    /// The defaults: Sobol, solid-angle sampling, light-BVH selection.
+    pub const DEFAULT: Variant = Variant {
+        sampler: SamplerKind::Sobol,
+        light: LightOptions {
+            sampling: LightSampling::SolidAngle,
+            selection: LightSelection::Bvh,
+        },
+        suffix: "",
+    };
+    /// Independent random numbers, the default light sampling.
+    pub const INDEPENDENT: Variant = Variant {
+        sampler: SamplerKind::Independent,
+        suffix: "-independent",
+        ..Variant::DEFAULT
+    };
+    /// The seed's light sampling: a triangle chosen by power, a point
+    /// uniform by area (`--light-sampling area --light-selection power`),
+    /// with the default sampler, so that the comparison isolates the lights.
+    pub const SEED_LIGHTS: Variant = Variant {
+        light: LightOptions::SEED,
+        suffix: "-area-power",
+        ..Variant::DEFAULT
+    };
+
+    /// Whether `kind` renders differently under this variant: BSDF sampling
+    /// never samples a light, so its light variants would repeat its default.
+    pub fn applies_to(self, kind: IntegratorKind) -> bool {
+        kind != IntegratorKind::Bsdf || self.light == Variant::DEFAULT.light
+    }
+}
+
+/// The variants compared, in report order: the default first (its runs keep
 /// the plain integrator names, and so the baseline's keys).
-pub const SAMPLERS: [SamplerKind; 2] = [SamplerKind::Sobol, SamplerKind::Independent];
+pub const VARIANTS: [Variant; 3] = [Variant::DEFAULT, Variant::INDEPENDENT, Variant::SEED_LIGHTS];
 
 pub fn integrator_name(kind: IntegratorKind) -> &'static str {
     kind.name()
 }
 
 /// Name of one configuration in the report and the baseline: `mis` for the
-/// default sampler, `mis-independent` for another.
-pub fn run_name(kind: IntegratorKind, sampler: SamplerKind) -> String {
-    if sampler == SamplerKind::default() {
-        kind.name().to_string()
-    } else {
-        format!("{}-{}", kind.name(), sampler.name())
-    }
+/// defaults, `mis-independent`, `mis-area-power` for the others.
+pub fn run_name(kind: IntegratorKind, variant: Variant) -> String {
+    format!("{}{}", kind.name(), variant.suffix)
 }
 
 pub fn parse_integrator(name: &str) -> Result<IntegratorKind> {
@@ -139,7 +180,7 @@ pub struct Job {
     pub height: u32,
     pub max_depth: u32,
     pub seed: u64,
-    pub sampler: SamplerKind,
+    pub variant: Variant,
 }
 
 pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
@@ -150,8 +191,8 @@ pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
         max_depth: job.max_depth,
         seed: job.seed,
         threads: 0,
-        light: Default::default(),
-        sampler: job.sampler,
+        light: job.variant.light,
+        sampler: job.variant.sampler,
     };
     let cancel = AtomicBool::new(false);
     let r = render(scene, &settings, budget, &cancel, |_| {})

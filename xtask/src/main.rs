@@ -17,9 +17,9 @@ mod plot;
 mod reference;
 mod regress;
 mod report;
-mod samplers;
 mod scenes;
 mod stats;
+mod variants;
 
 #[derive(Parser)]
 #[command(name = "xtask", about = "lumis project automation")]

@@ -133,7 +133,7 @@ pub fn run(args: &RefArgs) -> Result<()> {
             seed: REF_SEED_BASE,
             // The committed references were rendered with independent
             // numbers: keep them reproducible bit for bit.
-            sampler: lumis_integrators::SamplerKind::Independent,
+            variant: engine::Variant::INDEPENDENT,
         };
         eprintln!(
             "reference {name}: {}x{}, MIS, max depth {}, {batches} batches x {per_batch} spp",

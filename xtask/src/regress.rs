@@ -136,7 +136,16 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         "no scene has a reference in {}",
         refs_dir.display()
     );
-    let tests = work.len() * kinds.len() * engine::SAMPLERS.len();
+    let configs: Vec<(IntegratorKind, engine::Variant)> = kinds
+        .iter()
+        .flat_map(|&k| {
+            engine::VARIANTS
+                .into_iter()
+                .filter(move |v| v.applies_to(k))
+                .map(move |v| (k, v))
+        })
+        .collect();
+    let tests = work.len() * configs.len();
     let cfg = BiasTest {
         alpha_pixel: ALPHA_PIXEL,
         alpha_render: stats::sidak_alpha(ALPHA_RUN, tests),
@@ -154,9 +163,8 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         let max_depth = reference.meta.max_depth;
         let mut runs = Vec::new();
         let mut strip_imgs = vec![ref_mean.clone()];
-        let configs = kinds.iter().flat_map(|&k| engine::SAMPLERS.map(|s| (k, s)));
-        for (kind, sampler) in configs {
-            let iname = engine::run_name(kind, sampler);
+        for &(kind, variant) in &configs {
+            let iname = engine::run_name(kind, variant);
             let iname = iname.as_str();
             let mut entries = Vec::new();
             let mut spread = Vec::new();
@@ -167,7 +175,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                     height: h,
                     max_depth,
                     seed: LADDER_SEED + i as u64,
-                    sampler,
+                    variant,
                 };
                 let r = engine::render_one(&scene, job, Budget::RayBudget(budget))?;
                 if r.image.has_non_finite() {
@@ -236,7 +244,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                 height: bh,
                 max_depth,
                 seed: BIAS_SEED,
-                sampler,
+                variant,
             };
             let b = engine::render_batches(
                 &scene,

@@ -152,7 +152,7 @@ pub fn scene_table_md(s: &SceneRun) -> String {
         }
         t.push('\n');
     }
-    t.push_str(&crate::samplers::comparison_md(s));
+    t.push_str(&crate::variants::comparison_md(s));
     t
 }
 
