@@ -237,6 +237,88 @@ impl LightBounds {
     }
 }
 
+/// [`LightBounds`] in the form the descent reads it, with what does not
+/// depend on the receiver precomputed: the centroid, the squared radius of
+/// the bounding sphere, pbrt-v4's distance clamp and the cone's sine.
+/// [`QueryBounds::importance`] is [`LightBounds::importance`] with two square
+/// roots and two divisions fewer (the descent evaluates it twice per level,
+/// for sampling and again for the MIS pmf of an emitter hit: a third of a
+/// render's time on veach-mis before this).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QueryBounds {
+    centroid: Vec3,
+    w: Vec3,
+    phi: f32,
+    /// Squared radius of the box's bounding sphere, |diag|²/4.
+    r2: f32,
+    /// pbrt-v4's floor under the squared distance, |diag|/2.
+    d2_min: f32,
+    cos_theta_o: f32,
+    sin_theta_o: f32,
+    cos_theta_e: f32,
+    two_sided: bool,
+}
+
+impl QueryBounds {
+    /// The query form of `b`.
+    pub fn new(b: &LightBounds) -> QueryBounds {
+        let diag = b.hi - b.lo;
+        QueryBounds {
+            centroid: b.centroid(),
+            w: b.w,
+            phi: b.phi,
+            r2: 0.25 * diag.length_squared(),
+            d2_min: diag.length() * 0.5,
+            cos_theta_o: b.cos_theta_o,
+            sin_theta_o: safe_sqrt(1.0 - b.cos_theta_o * b.cos_theta_o),
+            cos_theta_e: b.cos_theta_e,
+            two_sided: b.two_sided,
+        }
+    }
+
+    /// [`LightBounds::importance`] of the bounds at the receiver (`p`, unit
+    /// normal `n` or ZERO), to rounding: Φ cos θ′ / d² · cos θ′_i with the
+    /// same clamps. The direction to `p` and the sine of the bounding angle
+    /// share one reciprocal square root: sin θ_b = r/|p − c|.
+    #[inline]
+    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let v = p - self.centroid;
+        let dc2 = v.length_squared();
+        let d2 = dc2.max(self.d2_min);
+        let inv = dc2.sqrt().recip();
+        let (wi, cos_b, sin_b) = if dc2 > self.r2 && inv.is_finite() {
+            let s2 = self.r2 * inv * inv;
+            (v * inv, safe_sqrt(1.0 - s2), safe_sqrt(s2))
+        } else {
+            // Inside the bounding sphere (or at its centre): every direction.
+            (v.normalize_or_zero(), -1.0, 0.0)
+        };
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
+        // cos θ′ = cos(max(0, θ_w − θ_o − θ_b)).
+        let cos_x = cos_sub_clamped(sin_w, cos_w, self.sin_theta_o, self.cos_theta_o);
+        let sin_x = sin_sub_clamped(sin_w, cos_w, self.sin_theta_o, self.cos_theta_o);
+        let cos_p = cos_sub_clamped(sin_x, cos_x, sin_b, cos_b);
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        let mut importance = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = wi.dot(n).abs();
+            let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
+            importance *= cos_sub_clamped(sin_i, cos_i, sin_b, cos_b);
+        }
+        if importance.is_finite() {
+            importance.max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
 /// Union of the direction cones (a, cos θ_a) and (b, cos θ_b) (pbrt-v4
 /// `DirectionCone Union`): the axis rotated from a towards b.
 fn cone_union(a: Vec3, cos_a: f32, b: Vec3, cos_b: f32) -> (Vec3, f32) {
@@ -278,6 +360,8 @@ pub struct LightBvh {
     nodes: Vec<Node>,
     /// Per light index: its root-to-leaf bit trail, `u64::MAX` if not in the tree.
     trail: Vec<u64>,
+    /// Per node: its bounds in query form (what the descent reads).
+    query: Vec<QueryBounds>,
 }
 
 /// Number of buckets of the binned build per axis (pbrt-v4: 12).
@@ -302,10 +386,16 @@ impl LightBvh {
         let mut bvh = LightBvh {
             nodes: Vec::with_capacity(2 * items.len()),
             trail: vec![u64::MAX; num_lights],
+            query: Vec::new(),
         };
         if !items.is_empty() {
             bvh.build_rec(&mut items, 0, 0);
         }
+        bvh.query = bvh
+            .nodes
+            .iter()
+            .map(|n| QueryBounds::new(&n.bounds))
+            .collect();
         bvh
     }
 
@@ -364,14 +454,14 @@ impl LightBvh {
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
-                if i > 0 || node.bounds.importance(p, n) > 0.0 {
+                if i > 0 || self.query[i].importance(p, n) > 0.0 {
                     return Some((node.child_or_light, pmf));
                 }
                 return None;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let cl = self.nodes[l].bounds.importance(p, n);
-            let cr = self.nodes[r].bounds.importance(p, n);
+            let cl = self.query[l].importance(p, n);
+            let cr = self.query[r].importance(p, n);
             let total = cl + cr;
             if !(total > 0.0) {
                 return None;
@@ -404,14 +494,14 @@ impl LightBvh {
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
-                if i > 0 || node.bounds.importance(p, n) > 0.0 {
+                if i > 0 || self.query[i].importance(p, n) > 0.0 {
                     return pmf;
                 }
                 return 0.0;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let cl = self.nodes[l].bounds.importance(p, n);
-            let cr = self.nodes[r].bounds.importance(p, n);
+            let cl = self.query[l].importance(p, n);
+            let cr = self.query[r].importance(p, n);
             let total = cl + cr;
             if !(total > 0.0) {
                 return 0.0;
