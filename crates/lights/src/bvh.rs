@@ -364,6 +364,14 @@ pub struct LightBvh {
     query: Vec<QueryBounds>,
 }
 
+/// Smallest cumulative and per-decision probability at which
+/// [`LightBvh::sample_reusing`] still draws a decision from the rescaled
+/// point coordinate (see there).
+pub const REUSE_MIN_PROBABILITY: f32 = 1.0 / 16.0;
+
+/// The largest f32 below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
 /// Number of buckets of the binned build per axis (pbrt-v4: 12).
 const BUCKETS: usize = 12;
 /// Nodes with at most this many lights are split at the median of the
@@ -475,6 +483,75 @@ impl LightBvh {
                 i = r;
             }
             uc = stream.next();
+        }
+    }
+
+    /// Select a light as [`LightBvh::sample`] does, with the same
+    /// probabilities (so [`LightBvh::pmf`] holds for it too), but take the
+    /// first decisions from `u_reuse`, one coordinate of the light point's 2D
+    /// sample, and return that coordinate rescaled to a fresh uniform on
+    /// [0, 1) for the point (the light, its pmf, the rescaled coordinate).
+    ///
+    /// Why: with a stratified (Sobol) point pair, the choice of triangle and
+    /// the point on it are then one stratified 2D sample over the union of
+    /// the triangles (Mitsuba 3's `sample_reuse`), instead of a stratified
+    /// point inside a triangle chosen by an unrelated number: a lamp of two
+    /// triangles gets its 2D strata over the whole quad.
+    ///
+    /// Exactness: a decision of probability q from a uniform rescaled by the
+    /// cumulative probability P so far is drawn from a grid of 2^24·P points,
+    /// so its probability is off by at most 2^-24/P. Reuse stops (the
+    /// remaining decisions come from the hashed stream, as in `sample`) at
+    /// the first decision where P or min(q, 1 − q) is below
+    /// [`REUSE_MIN_PROBABILITY`] (1/16): every decision's relative error stays
+    /// below 2^-16.
+    #[inline]
+    pub fn sample_reusing(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        u_sel: Vec2,
+        u_reuse: f32,
+    ) -> Option<(u32, f32, f32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut stream = Stream::new(Vec2::new(u_sel.x, u_sel.y + u_reuse));
+        let mut reusing = true;
+        let mut u = u_reuse;
+        let mut pmf = 1.0f32;
+        let mut i = 0usize;
+        loop {
+            let node = &self.nodes[i];
+            if node.is_leaf {
+                if i > 0 || self.query[i].importance(p, n) > 0.0 {
+                    return Some((node.child_or_light, pmf, u));
+                }
+                return None;
+            }
+            let (l, r) = (i + 1, node.child_or_light as usize);
+            let cl = self.query[l].importance(p, n);
+            let cr = self.query[r].importance(p, n);
+            let total = cl + cr;
+            if !(total > 0.0) {
+                return None;
+            }
+            let pl = cl / total;
+            reusing &= pmf >= REUSE_MIN_PROBABILITY && pl.min(1.0 - pl) >= REUSE_MIN_PROBABILITY;
+            let uc = if reusing { u } else { stream.next() };
+            if uc < pl {
+                pmf *= pl;
+                i = l;
+                if reusing {
+                    u = (u / pl).min(ONE_MINUS_EPSILON);
+                }
+            } else {
+                pmf *= 1.0 - pl;
+                i = r;
+                if reusing {
+                    u = ((u - pl) / (1.0 - pl)).clamp(0.0, ONE_MINUS_EPSILON);
+                }
+            }
         }
     }
 

@@ -328,6 +328,30 @@ impl LightSampler {
         }
     }
 
+    /// [`LightSampler::select`] for a light sample: the same probabilities,
+    /// but under BVH selection the descent starts from the point sample's
+    /// `u_pt.y` ([`LightBvh::sample_reusing`]), which comes back rescaled, so
+    /// that choice and point form one stratified 2D sample. Power selection
+    /// (the seed's method) and the infinite lights keep `select` exactly.
+    #[inline]
+    pub fn select_reusing(
+        &self,
+        opts: LightOptions,
+        sp: &ShadingPoint,
+        u_sel: Vec2,
+        u_pt: Vec2,
+    ) -> Option<(u32, f32, Vec2)> {
+        if opts.selection == LightSelection::Bvh {
+            let p_inf = self.p_infinite();
+            if !(p_inf > 0.0 && u_sel.y < p_inf) {
+                let (l, pmf, y) = self.bvh.sample_reusing(sp.p, sp.ns, u_sel, u_pt.y)?;
+                return Some((l, pmf * (1.0 - p_inf), Vec2::new(u_pt.x, y)));
+            }
+        }
+        let (l, pmf) = self.select(opts, sp, u_sel)?;
+        Some((l, pmf, u_pt))
+    }
+
     /// Probability that light `light` is selected from `sp` under `opts`
     /// (what [`LightSampler::select`] reports for it).
     #[inline]
@@ -366,7 +390,7 @@ impl LightSampler {
         u_sel: Vec2,
         u_pt: Vec2,
     ) -> Option<LightSample> {
-        let (light, pmf) = self.select(opts, sp, u_sel)?;
+        let (light, pmf, u_pt) = self.select_reusing(opts, sp, u_sel, u_pt)?;
         if !(pmf > 0.0) {
             return None;
         }

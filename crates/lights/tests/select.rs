@@ -114,6 +114,56 @@ fn selection_frequencies_match_reported_pmf() {
     }
 }
 
+/// The BVH descent that reuses the point's `y` (what a light sample uses):
+/// its choices follow the reported pmf, and the coordinate it hands back is a
+/// fresh uniform for each chosen light (chi-square over light × 16 bins),
+/// so the point on the light stays uniform on its triangle.
+#[test]
+fn reusing_selection_matches_pmf_and_returns_a_fresh_uniform() {
+    let (mesh, materials) = many_lights(300, 1);
+    let ls = LightSampler::build(&mesh, &materials);
+    let n = ls.lights().len();
+    let opts = LightOptions::default();
+    let sps = points();
+    let alpha = sidak_alpha(ALPHA, 2 * sps.len());
+    const BINS: usize = 16;
+    for (k, sp) in sps.iter().enumerate() {
+        let samples = 400_000;
+        let mut counts = vec![0.0f64; n + 1];
+        let mut joint = vec![0.0f64; n * BINS];
+        let mut rng = Pcg32::new(101 + k as u64, 5);
+        for _ in 0..samples {
+            let (u_sel, u_pt) = (rng.next_2d(), rng.next_2d());
+            match ls.select_reusing(opts, sp, u_sel, u_pt) {
+                Some((l, pmf, u)) => {
+                    let p = ls.pmf(opts, sp, l);
+                    assert!((pmf - p).abs() <= 1e-5 * p, "{pmf} vs {p}");
+                    assert_eq!(u.x, u_pt.x);
+                    assert!((0.0..1.0).contains(&u.y), "{u}");
+                    counts[l as usize] += 1.0;
+                    joint[l as usize * BINS + (u.y * BINS as f32) as usize] += 1.0;
+                }
+                None => counts[n] += 1.0,
+            }
+        }
+        let mut expected: Vec<f64> = (0..n)
+            .map(|l| ls.pmf(opts, sp, l as u32) as f64 * samples as f64)
+            .collect();
+        let total: f64 = expected.iter().sum::<f64>() / samples as f64;
+        expected.push((1.0 - total).max(0.0) * samples as f64);
+        let o = chi2_test(&counts, &expected, 5.0);
+        println!("reusing, point {k}: {o:?}");
+        assert!(o.passes(alpha), "reusing, point {k}: {o:?}");
+        // Uniformity of the rescaled coordinate given the light.
+        let expected_joint: Vec<f64> = (0..n * BINS)
+            .map(|c| counts[c / BINS] / BINS as f64)
+            .collect();
+        let o = chi2_test(&joint, &expected_joint, 5.0);
+        println!("reusing, point {k}, rescaled y given the light: {o:?}");
+        assert!(o.passes(alpha), "rescaled y, point {k}: {o:?}");
+    }
+}
+
 /// A BVH whose reported pmf is distorted (squared and renormalised) is rejected.
 #[test]
 fn wrong_pmf_is_rejected() {
