@@ -25,6 +25,8 @@
 //! the side that gives the smaller cone, and importance uses |cos θ_w|.
 
 use glam::{Quat, Vec2, Vec3};
+use lumis_sampling::projected_triangle::{projected_solid_angle, triangle_above_plane};
+use lumis_sampling::spherical_triangle::triangle_solid_angle;
 use std::f32::consts::PI;
 
 /// Bounds of the light a subtree emits (pbrt-v4 `LightBounds`).
@@ -180,8 +182,11 @@ impl LightBounds {
     pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
         let pc = self.centroid();
         let diag = self.hi - self.lo;
-        // Clamped squared distance (pbrt-v4: at least half the diagonal's length).
-        let d2 = p.distance_squared(pc).max(diag.length() * 0.5);
+        // Clamped squared distance: at least the squared radius of the box's
+        // bounding sphere. (pbrt-v4 clamps by half the diagonal's *length*,
+        // which is not scale-invariant: in a scene 1e-3 across it hides the
+        // distance and NEE's variance on many-lights grew by 19 %.)
+        let d2 = p.distance_squared(pc).max(0.25 * diag.length_squared());
         let wi = (p - pc).normalize_or_zero();
         let mut cos_w = self.w.dot(wi);
         if self.two_sided {
@@ -239,7 +244,8 @@ impl LightBounds {
 
 /// [`LightBounds`] in the form the descent reads it, with what does not
 /// depend on the receiver precomputed: the centroid, the squared radius of
-/// the bounding sphere, pbrt-v4's distance clamp and the cone's sine.
+/// the bounding sphere (also the floor of the squared distance) and the
+/// cone's sine.
 /// [`QueryBounds::importance`] is [`LightBounds::importance`] with two square
 /// roots and two divisions fewer (the descent evaluates it twice per level,
 /// for sampling and again for the MIS pmf of an emitter hit: a third of a
@@ -251,7 +257,7 @@ pub struct QueryBounds {
     phi: f32,
     /// Squared radius of the box's bounding sphere, |diag|²/4.
     r2: f32,
-    /// pbrt-v4's floor under the squared distance, |diag|/2.
+    /// Floor under the squared distance, |diag|²/4 (see `LightBounds::importance`).
     d2_min: f32,
     cos_theta_o: f32,
     sin_theta_o: f32,
@@ -268,7 +274,7 @@ impl QueryBounds {
             w: b.w,
             phi: b.phi,
             r2: 0.25 * diag.length_squared(),
-            d2_min: diag.length() * 0.5,
+            d2_min: 0.25 * diag.length_squared(),
             cos_theta_o: b.cos_theta_o,
             sin_theta_o: safe_sqrt(1.0 - b.cos_theta_o * b.cos_theta_o),
             cos_theta_e: b.cos_theta_e,
@@ -362,6 +368,41 @@ pub struct LightBvh {
     trail: Vec<u64>,
     /// Per node: its bounds in query form (what the descent reads).
     query: Vec<QueryBounds>,
+    /// Per light index: the triangle of a triangle light and Φ/A, for the
+    /// exact choice between two sibling leaves ([`LightBvh::set_triangles`]).
+    triangles: Vec<Option<LeafTriangle>>,
+}
+
+/// An emitting triangle as the descent's last decision sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LeafTriangle {
+    v: [Vec3; 3],
+    /// Φ/A, proportional to the triangle's radiance.
+    phi_per_area: f32,
+}
+
+impl LeafTriangle {
+    /// What the triangle sends to the receiver (`p`, unit normal `n` or
+    /// ZERO), up to a factor common to all triangles: radiance × projected
+    /// solid angle ∫cos θ dω when the triangle is wholly above the
+    /// receiver's plane (on either side), else radiance × solid angle (an
+    /// upper bound: positive wherever the triangle can light `p`).
+    #[inline]
+    fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let e = if n != Vec3::ZERO {
+            let c = (self.v[0] + self.v[1] + self.v[2]) * (1.0 / 3.0) - p;
+            let up = if n.dot(c) >= 0.0 { n } else { -n };
+            if triangle_above_plane(self.v, p, up, 0.0) {
+                projected_solid_angle(self.v, p, up)
+            } else {
+                triangle_solid_angle(self.v, p)
+            }
+        } else {
+            triangle_solid_angle(self.v, p)
+        };
+        let i = self.phi_per_area * e;
+        if i.is_finite() { i.max(0.0) } else { 0.0 }
+    }
 }
 
 /// Smallest cumulative and per-decision probability at which
@@ -395,6 +436,7 @@ impl LightBvh {
             nodes: Vec::with_capacity(2 * items.len()),
             trail: vec![u64::MAX; num_lights],
             query: Vec::new(),
+            triangles: Vec::new(),
         };
         if !items.is_empty() {
             bvh.build_rec(&mut items, 0, 0);
@@ -468,8 +510,7 @@ impl LightBvh {
                 return None;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let cl = self.query[l].importance(p, n);
-            let cr = self.query[r].importance(p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
             if !(total > 0.0) {
                 return None;
@@ -530,8 +571,7 @@ impl LightBvh {
                 return None;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let cl = self.query[l].importance(p, n);
-            let cr = self.query[r].importance(p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
             if !(total > 0.0) {
                 return None;
@@ -577,8 +617,7 @@ impl LightBvh {
                 return 0.0;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let cl = self.query[l].importance(p, n);
-            let cr = self.query[r].importance(p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
             if !(total > 0.0) {
                 return 0.0;
@@ -593,6 +632,44 @@ impl LightBvh {
             }
             bits >>= 1;
         }
+    }
+
+    /// Give the tree the vertices and Φ/A of its triangle lights (indexed by
+    /// light; `None` for other kinds). Then a choice between two sibling
+    /// leaves that are both triangles uses their radiance × projected solid
+    /// angle from the receiver instead of their bounds: the two triangles of
+    /// a quad lamp share one bounding box and one normal, so their bounds
+    /// give each 1/2 wherever the receiver is, while under a large lamp one
+    /// of them can send 97 % of the light (a relative variance of 0.9 in
+    /// NEE). Sampling and [`LightBvh::pmf`] both use it.
+    pub fn set_triangles(&mut self, triangles: Vec<Option<([Vec3; 3], f32)>>) {
+        self.triangles = triangles
+            .into_iter()
+            .map(|t| {
+                t.map(|(v, phi_per_area)| LeafTriangle { v, phi_per_area })
+                    .filter(|t| t.phi_per_area > 0.0 && t.phi_per_area.is_finite())
+            })
+            .collect();
+    }
+
+    /// Importances of the children `l`, `r` of an interior node: their
+    /// bounds' ([`QueryBounds::importance`]), refined by the triangles
+    /// themselves when both are triangle leaves (see `set_triangles`).
+    #[inline]
+    fn child_importances(&self, l: usize, r: usize, p: Vec3, n: Vec3) -> (f32, f32) {
+        let cl = self.query[l].importance(p, n);
+        let cr = self.query[r].importance(p, n);
+        let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
+        if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
+            let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
+            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
+                let (el, er) = (a.importance(p, n), b.importance(p, n));
+                if el > 0.0 && er > 0.0 {
+                    return (el, er);
+                }
+            }
+        }
+        (cl, cr)
     }
 
     /// Number of nodes.

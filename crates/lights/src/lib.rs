@@ -25,6 +25,9 @@
 use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
 use lumis_materials::{Material, Rgb};
+use lumis_sampling::projected_triangle::{
+    cosine_in_triangle_pdf, projected_solid_angle, sample_cosine_in_triangle, triangle_above_plane,
+};
 use lumis_sampling::spherical_triangle::{
     bilinear_pdf, cosine_warp_weights, invert_spherical_triangle_sample, sample_bilinear,
     sample_spherical_triangle, triangle_solid_angle,
@@ -199,6 +202,24 @@ pub const MAX_SPHERICAL_SOLID_ANGLE: f32 = 6.22;
 /// Points closer to a triangle's plane than this fraction of its longest
 /// edge sample it by area (see `solid_angle_for_sampling`).
 pub const MIN_PLANE_DISTANCE: f32 = 1e-2;
+/// Smallest form factor F = Φ/π (the fraction of cosine-weighted
+/// directions that reach the triangle) at which a triangle wholly above a
+/// receiver is sampled by the receiver's cosine instead of as a spherical
+/// triangle (`lumis_sampling::projected_triangle`): there the bilinear warp
+/// no longer follows the cosine (a lamp filling the sky of the point under
+/// it), while cosine directions hit the triangle often enough. Measured on
+/// the large-light scene: see the note of issue 13.
+pub const MIN_COSINE_FORM_FACTOR: f32 = 0.2;
+/// Cosine directions tried per light sample before giving up (no sample).
+/// The estimate of a cosine-sampled triangle is nearly constant (the cosine
+/// cancels), so a miss, which returns nothing, is most of what noise is left:
+/// at F ≥ 0.2 the miss probability (1 − F)^64 is below 1e-6, and a try
+/// costs one ray–triangle test (about 1/F of them per sample). The density
+/// accounts for the misses exactly.
+pub const COSINE_TRIES: u32 = 64;
+/// Elevation margin (sine) every vertex must have above the receiver's
+/// plane for cosine sampling: the triangle is not clipped by the horizon.
+const COSINE_MIN_ELEVATION: f32 = 1e-3;
 
 impl LightSampler {
     /// An empty sampler: `sample` returns `None`, every pdf is 0.
@@ -249,6 +270,19 @@ impl LightSampler {
             })
             .collect();
         s.bvh = LightBvh::build(&items, s.lights.len());
+        s.bvh.set_triangles(
+            s.lights
+                .iter()
+                .enumerate()
+                .map(|(i, l)| match *l {
+                    Light::Triangle { prim } => Some((
+                        mesh.vertices(prim),
+                        (s.power[i] / mesh.area(prim) as f64) as f32,
+                    )),
+                    _ => None,
+                })
+                .collect(),
+        );
         s.pdf_area = vec![0.0; s.lights.len()];
         for (i, l) in s.lights.iter().enumerate() {
             if let Light::Triangle { prim } = *l {
@@ -417,6 +451,82 @@ impl LightSampler {
         warp_pdf / omega
     }
 
+    /// Under solid-angle sampling, whether triangle `v` is sampled by the
+    /// receiver's cosine (`lumis_sampling::projected_triangle`): a
+    /// non-delta receiver with a normal, the triangle wholly above its plane
+    /// and a form factor of at least [`MIN_COSINE_FORM_FACTOR`]. Returns the
+    /// normal turned towards the triangle and the projected solid angle Φ.
+    /// A function of the receiver and the triangle only, so that sampling
+    /// and `pdf_triangle_hit` take the same branch.
+    #[inline]
+    fn cosine_sampling(opts: LightOptions, v: [Vec3; 3], sp: &ShadingPoint) -> Option<(Vec3, f32)> {
+        if opts.sampling != LightSampling::SolidAngle || !sp.cos_warp || sp.ns == Vec3::ZERO {
+            return None;
+        }
+        let to_centroid = (v[0] + v[1] + v[2]) * (1.0 / 3.0) - sp.p;
+        let up = if sp.ns.dot(to_centroid) >= 0.0 {
+            sp.ns
+        } else {
+            -sp.ns
+        };
+        if !triangle_above_plane(v, sp.p, up, COSINE_MIN_ELEVATION) {
+            return None;
+        }
+        let phi = projected_solid_angle(v, sp.p, up);
+        (phi >= MIN_COSINE_FORM_FACTOR * std::f32::consts::PI && phi.is_finite())
+            .then_some((up, phi))
+    }
+
+    /// A light sample of triangle `prim` by the receiver's cosine (see
+    /// [`LightSampler::cosine_sampling`]); density pmf · cos θ (1 − (1 − Φ/π)^k)/Φ.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn sample_triangle_cosine(
+        &self,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        light: u32,
+        prim: u32,
+        pmf: f32,
+        v: [Vec3; 3],
+        up: Vec3,
+        phi: f32,
+        u_pt: Vec2,
+    ) -> Option<LightSample> {
+        // Tries after the first: hashed from the sample's own numbers.
+        let mut rng = lumis_sampling::rng::Pcg32::new(
+            ((u_pt.x.to_bits() as u64) << 32) | u_pt.y.to_bits() as u64,
+            prim as u64,
+        );
+        let (_, bary, _) =
+            sample_cosine_in_triangle(v, sp.p, up, u_pt, COSINE_TRIES, || rng.next_2d())?;
+        let (p, p_error) = mesh.point_and_error(prim, bary);
+        let d = p - sp.p;
+        let dist_sq = d.length_squared();
+        if !(dist_sq > 0.0) || !dist_sq.is_finite() {
+            return None;
+        }
+        let dist = dist_sq.sqrt();
+        let wi = d / dist;
+        // The density from the final direction, as `pdf_triangle_hit` computes it.
+        let pdf = pmf * cosine_in_triangle_pdf(wi.dot(up), phi, COSINE_TRIES);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(LightSample {
+            wi,
+            dist,
+            p,
+            p_error,
+            n: self.normal[light as usize],
+            radiance: Vec3::ZERO,
+            pdf,
+            is_delta: false,
+            light,
+            prim,
+        })
+    }
+
     /// Whether a triangle of solid angle `omega` is sampled as a spherical triangle.
     #[inline]
     fn use_spherical(opts: LightOptions, omega: f32) -> bool {
@@ -467,6 +577,9 @@ impl LightSampler {
         }
         let n = self.normal[light as usize];
         let v = mesh.vertices(prim);
+        if let Some((up, phi)) = Self::cosine_sampling(opts, v, sp) {
+            return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, phi, u_pt);
+        }
         let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
         let spherical = Self::use_spherical(opts, omega);
         let (bary, dir_pdf) = if spherical {
@@ -555,6 +668,11 @@ impl LightSampler {
             return 0.0;
         }
         let v = mesh.vertices(prim);
+        if let Some((up, phi)) = Self::cosine_sampling(opts, v, sp) {
+            let cos = (d / dist_sq.sqrt()).dot(up);
+            let pdf = pmf * cosine_in_triangle_pdf(cos, phi, COSINE_TRIES);
+            return if pdf.is_nan() { 0.0 } else { pdf };
+        }
         let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
         let pdf = if Self::use_spherical(opts, omega) {
             pmf * Self::spherical_pdf(v, sp, d / dist_sq.sqrt(), omega)

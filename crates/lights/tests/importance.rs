@@ -18,7 +18,7 @@ fn importance_f64(b: &LightBounds, p: Vec3, n: Vec3) -> f64 {
     let diag2: f64 = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum();
     let v: Vec<f64> = (0..3).map(|k| p[k] - c[k]).collect();
     let dc2: f64 = v.iter().map(|x| x * x).sum();
-    let d2 = dc2.max(diag2.sqrt() * 0.5);
+    let d2 = dc2.max(0.25 * diag2);
     let len = dc2.sqrt();
     let wi: Vec<f64> = v.iter().map(|x| x / len).collect();
     let r2 = 0.25 * diag2;

@@ -40,6 +40,7 @@ pub mod distribution2d;
 pub mod frame;
 pub mod measure;
 pub mod mis;
+pub mod projected_triangle;
 pub mod rng;
 pub mod sampler;
 pub mod spherical_triangle;

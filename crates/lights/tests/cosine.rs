@@ -1,0 +1,220 @@
+//! Light samples of triangles that fill most of a receiver's sky, drawn by
+//! the receiver's cosine (`MIN_COSINE_FORM_FACTOR`): the whole light
+//! sampler's direction density — selection, the cosine tries and their
+//! misses — against the pdf it reports for the same directions
+//! (`pdf_triangle_hit`, what MIS uses), by chi-square over the sphere, for a
+//! lamp far larger than its height above the receiver, on both sides and
+//! tilted; and the sample's reported pdf equals the hit pdf.
+
+use glam::{Vec2, Vec3};
+use lumis_geometry::TriangleMesh;
+use lumis_lights::{LightOptions, LightSampler, ShadingPoint};
+use lumis_materials::{Bsdf, Material};
+
+const ALPHA: f64 = 0.01;
+
+/// A square lamp of half-size `half` at height `h` (two triangles).
+fn lamp(half: f32, h: f32) -> (TriangleMesh, Vec<Material>) {
+    let mut m = TriangleMesh::default();
+    let c = [
+        Vec3::new(-half, h, -half),
+        Vec3::new(half, h, -half),
+        Vec3::new(half, h, half),
+        Vec3::new(-half, h, half),
+    ];
+    m.positions.extend(c);
+    m.normals.extend([Vec3::ZERO; 4]);
+    m.uvs.extend([Vec2::ZERO; 4]);
+    m.triangles.push([0, 1, 2]);
+    m.triangles.push([0, 2, 3]);
+    m.material.extend([0, 0]);
+    m.object.extend([0, 0]);
+    let mat = Material {
+        emission: Vec3::splat(2.0),
+        ..Material::new(
+            "lamp",
+            Bsdf::Diffuse {
+                albedo: Vec3::splat(0.5),
+            },
+        )
+    };
+    (m, vec![mat])
+}
+
+/// Lambert/Arvo: ∫_T w dω = ½ Σ θ_i γ_i over the triangle's edges (the
+/// vector irradiance of a unit-radiance polygon), oriented towards `a`'s side
+/// by the caller. Exact f64 reference for the test functions below.
+fn vector_irradiance(v: [Vec3; 3], p: Vec3) -> [f64; 3] {
+    let d: Vec<[f64; 3]> = v
+        .iter()
+        .map(|x| {
+            let e = *x - p;
+            let l = (e.x as f64).hypot(e.y as f64).hypot(e.z as f64);
+            [e.x as f64 / l, e.y as f64 / l, e.z as f64 / l]
+        })
+        .collect();
+    let mut s = [0.0f64; 3];
+    for i in 0..3 {
+        let (a, b) = (d[i], d[(i + 1) % 3]);
+        let c = [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ];
+        let cl = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        let dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let theta = cl.atan2(dot);
+        for k in 0..3 {
+            s[k] += 0.5 * theta * c[k] / cl;
+        }
+    }
+    s
+}
+
+/// Solid angle of triangle `v` from `p` (Van Oosterom–Strackee), f64.
+fn solid_angle(v: [Vec3; 3], p: Vec3) -> f64 {
+    let d: Vec<[f64; 3]> = v
+        .iter()
+        .map(|x| {
+            let e = *x - p;
+            [e.x as f64, e.y as f64, e.z as f64]
+        })
+        .collect();
+    let len = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let (a, b, c) = (d[0], d[1], d[2]);
+    let bc = [
+        b[1] * c[2] - b[2] * c[1],
+        b[2] * c[0] - b[0] * c[2],
+        b[0] * c[1] - b[1] * c[0],
+    ];
+    let num = dot(a, bc).abs();
+    let (la, lb, lc) = (len(a), len(b), len(c));
+    let den = la * lb * lc + dot(a, b) * lc + dot(a, c) * lb + dot(b, c) * la;
+    2.0 * num.atan2(den)
+}
+
+fn receivers() -> Vec<(Vec3, Vec3)> {
+    vec![
+        (Vec3::ZERO, Vec3::Y),
+        (Vec3::new(2.5, 0.0, -1.0), Vec3::Y),
+        // Normal facing away from the lamp (cosine about −ns).
+        (Vec3::new(-1.0, 0.0, 0.5), -Vec3::Y),
+        // Tilted receiver: the lamp still wholly above its plane.
+        (
+            Vec3::new(0.5, 0.2, 0.0),
+            Vec3::new(0.15, 1.0, 0.1).normalize(),
+        ),
+    ]
+}
+
+fn shading_point(p: Vec3, ns: Vec3) -> ShadingPoint {
+    ShadingPoint {
+        p,
+        p_error: Vec3::ZERO,
+        n: ns,
+        ns,
+        cos_warp: true,
+    }
+}
+
+/// E[g(ω)/p(ω)] = ∫_lamp g dω for g = 1 (the solid angle) and g = ω·a for
+/// three axes a (the vector irradiance): exact values, z-tests with Šidák
+/// correction. A density off by a constant (a wrong miss correction) or in
+/// shape (cos² for cos) fails one of them. And the sample's pdf equals the
+/// hit pdf for the same point.
+#[test]
+fn cosine_sampled_lamp_integrates_exactly() {
+    let (mesh, materials) = lamp(4.0, 0.6);
+    let ls = LightSampler::build(&mesh, &materials);
+    let opts = LightOptions::default();
+    let tris: Vec<[Vec3; 3]> = (0..2).map(|i| mesh.vertices(i)).collect();
+    let rs = receivers();
+    let tests = rs.len() * 4;
+    // Two-sided normal quantile at the corrected level.
+    let z_crit = {
+        let a = 1.0 - (1.0 - ALPHA).powf(1.0 / tests as f64);
+        statrs::distribution::ContinuousCDF::inverse_cdf(
+            &statrs::distribution::Normal::new(0.0, 1.0).unwrap(),
+            1.0 - a / 2.0,
+        )
+    };
+    let mut rng = lumis_sampling::rng::Pcg32::new(99, 1);
+    for (k, &(p, ns)) in rs.iter().enumerate() {
+        let sp = shading_point(p, ns);
+        let omega: f64 = tris.iter().map(|&t| solid_angle(t, p)).sum();
+        let mut vec_irr = [0.0f64; 3];
+        for &t in &tris {
+            let s = vector_irradiance(t, p);
+            // Orient each triangle's contribution towards the lamp (+y side).
+            let sign = if s[1] >= 0.0 { 1.0 } else { -1.0 };
+            for j in 0..3 {
+                vec_irr[j] += sign * s[j];
+            }
+        }
+        let n = 200_000;
+        let mut sums = [0.0f64; 4];
+        let mut sq = [0.0f64; 4];
+        let mut worst = 0.0f32;
+        for _ in 0..n {
+            let Some(s) = ls.sample(opts, &mesh, &sp, rng.next_2d(), rng.next_2d()) else {
+                continue;
+            };
+            let h = ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p);
+            worst = worst.max((h - s.pdf).abs() / s.pdf);
+            let w = s.wi;
+            let g = [1.0, w.x as f64, w.y as f64, w.z as f64];
+            for j in 0..4 {
+                let x = g[j] / s.pdf as f64;
+                sums[j] += x;
+                sq[j] += x * x;
+            }
+        }
+        assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");
+        let exact = [omega, vec_irr[0], vec_irr[1], vec_irr[2]];
+        for j in 0..4 {
+            let mean = sums[j] / n as f64;
+            let var = (sq[j] / n as f64 - mean * mean).max(0.0);
+            // A floor under the standard error for the nearly zero-variance
+            // estimates (g = cos θ under cosine sampling): f32 rounding.
+            let se = (var / n as f64).sqrt().max(1e-6 * exact[j].abs()).max(1e-9);
+            let z = (mean - exact[j]) / se;
+            println!(
+                "receiver {k}, g{j}: {mean:.5} vs {:.5} (z = {z:.2})",
+                exact[j]
+            );
+            assert!(
+                z.abs() < z_crit,
+                "receiver {k}, g{j}: {mean} vs {} (z = {z})",
+                exact[j]
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore]
+fn print_pmf_vs_phi() {
+    let (mesh, materials) = lamp(4.0, 0.6);
+    let ls = LightSampler::build(&mesh, &materials);
+    let opts = LightOptions::default();
+    for x in [0.0f32, 1.0, 2.0, 3.0, 3.9, 5.0] {
+        let sp = shading_point(Vec3::new(x, 0.0, 0.3 * x), Vec3::Y);
+        let phis: Vec<f32> = (0..2)
+            .map(|i| {
+                lumis_sampling::projected_triangle::projected_solid_angle(
+                    mesh.vertices(i),
+                    sp.p,
+                    Vec3::Y,
+                )
+            })
+            .collect();
+        let pm: Vec<f32> = (0..2).map(|l| ls.pmf(opts, &sp, l)).collect();
+        let tot: f32 = phis.iter().sum();
+        let rv: f32 = (0..2).map(|i| (phis[i] / tot).powi(2) / pm[i]).sum::<f32>() - 1.0;
+        println!(
+            "x {x}: pmf {pm:?} phi share {:?} rel var {rv:.3}",
+            phis.iter().map(|p| p / tot).collect::<Vec<_>>()
+        );
+    }
+}
