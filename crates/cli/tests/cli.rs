@@ -5,7 +5,6 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::Duration;
 
 use serde_json::Value;
 
@@ -1025,12 +1024,17 @@ fn diff_errors() {
 /// Reads the child's stderr until the CLI's "first pass done" line (its
 /// ready signal when stderr is not a terminal); returns the child and what
 /// it printed so far. The rest of stderr stays readable from the child.
-fn wait_for_first_pass(mut child: std::process::Child) -> (std::process::Child, String) {
+fn wait_for_first_pass(child: std::process::Child) -> (std::process::Child, String) {
+    wait_for_stderr(child, "first pass done")
+}
+
+/// Reads the child's stderr until `needle` appears (see [`wait_for_first_pass`]).
+fn wait_for_stderr(mut child: std::process::Child, needle: &str) -> (std::process::Child, String) {
     use std::io::Read;
     let mut err = child.stderr.take().expect("stderr piped");
     let mut seen = Vec::new();
     let mut byte = [0u8; 1];
-    while !String::from_utf8_lossy(&seen).contains("first pass done") {
+    while !String::from_utf8_lossy(&seen).contains(needle) {
         match err.read(&mut byte) {
             Ok(1) => seen.push(byte[0]),
             _ => panic!(
@@ -1110,9 +1114,9 @@ fn second_sigint_aborts_at_once() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let (mut child, _) = wait_for_first_pass(child);
+    let (child, _) = wait_for_first_pass(child);
     let pid = child.id().to_string();
-    for _ in 0..2 {
+    let interrupt = || {
         assert!(
             Command::new("kill")
                 .args(["-INT", &pid])
@@ -1120,8 +1124,12 @@ fn second_sigint_aborts_at_once() {
                 .unwrap()
                 .success()
         );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    };
+    interrupt();
+    // Ready signal for the second: the handler has seen the first (two
+    // signals sent back to back could merge into one pending signal).
+    let (mut child, _) = wait_for_stderr(child, "Ctrl-C again to abort");
+    interrupt();
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
     // Whatever the race between the two signals and the end of the pass, an

@@ -203,8 +203,13 @@ fn intersect_tri<const KZ: usize>(
     let max_y = py.abs().max_element();
     let max_e = uvw.abs().max_element();
     let delta_z = gamma(3) * max_z;
-    let delta_x = gamma(5) * (max_x + max_z);
-    let delta_y = gamma(5) * (max_y + max_z);
+    // The shear's rounding error x′ = x − S_x·z is bounded by the sheared
+    // coordinates before the 1/d_z scaling (|S_x| ≤ 1). pbrt-v4 uses the
+    // scaled z here, which assumes |d| ≈ 1: a shadow ray whose direction is
+    // a short difference of points (a scene 1e-7 across) was then rejected.
+    let max_dz = dkz.abs().max_element();
+    let delta_x = gamma(5) * (max_x + max_dz);
+    let delta_y = gamma(5) * (max_y + max_dz);
     let delta_e = 2.0 * (gamma(2) * max_x * max_y + delta_y * max_x + delta_x * max_y);
     let delta_t =
         3.0 * (gamma(3) * max_e * max_z + delta_e * max_z + delta_z * max_e) * inv_det.abs();

@@ -203,7 +203,14 @@ impl TriangleMesh {
     #[inline]
     pub fn area(&self, prim: u32) -> f32 {
         let v = self.vertices(prim);
-        0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length()
+        let a = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length();
+        if a > 0.0 && a.is_finite() {
+            return a;
+        }
+        // |n|² over- or underflows f32 for edges beyond ~1e9 or below ~1e-11
+        // (an area of 1e24 is still an f32): redo it in f64.
+        let (e1, e2) = ((v[1] - v[0]).as_dvec3(), (v[2] - v[0]).as_dvec3());
+        (0.5 * e1.cross(e2).length()) as f32
     }
 
     /// Axis-aligned bounds `(min, max)` of all vertices referenced by triangles

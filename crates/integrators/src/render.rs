@@ -398,9 +398,12 @@ fn render_tile(
     counts
 }
 
-/// Renders `scene` until `budget` is met (always ending on a whole pass) or
-/// `cancel` is set (checked before every tile), calling `progress` after
-/// every pass.
+/// Renders `scene` until `budget` is met or `cancel` is set, calling
+/// `progress` after every pass. Both are checked between passes, so the
+/// result always holds whole passes: a render cancelled (from the callback
+/// or another thread) after n passes is exactly the n-pass render. A cancel
+/// during a pass takes effect when that pass ends
+/// ([`Renderer::render_pass_cancellable`] stops between tiles instead).
 ///
 /// ```no_run
 /// # fn demo(scene: &lumis_scene::Scene) -> Result<(), lumis_integrators::RenderError> {
@@ -455,7 +458,9 @@ pub fn render_passes(
         let Some(index) = indices.next() else {
             break;
         };
-        let complete = renderer.render_pass_index(index, cancel);
+        // Not `cancel`: a pass cut between tiles would leave some pixels a
+        // sample ahead (timing-dependent images, not the n-pass render).
+        let complete = renderer.render_pass_index(index, &AtomicBool::new(false));
         let (_, fraction) = budget_status(budget, &renderer, pixels);
         progress(&Progress {
             passes: renderer.passes(),

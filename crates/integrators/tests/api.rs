@@ -177,15 +177,23 @@ fn time_budget_renders_at_least_one_pass() {
     let s = settings(IntegratorKind::Nee, 16, 8, 2);
     let r = render(&scene, &s, Budget::Time(Duration::ZERO), &cancel, |_| {}).unwrap();
     assert_eq!(r.passes, 1);
+    // A budget far away renders pass after pass (no clock read by the test:
+    // stopped from the progress callback after the third).
+    let stop = AtomicBool::new(false);
     let r = render(
         &scene,
         &s,
-        Budget::Time(Duration::from_millis(30)),
-        &cancel,
-        |_| {},
+        Budget::Time(Duration::from_secs(3600)),
+        &stop,
+        |p| {
+            if p.passes == 3 {
+                stop.store(true, Ordering::Relaxed);
+            }
+        },
     )
     .unwrap();
-    assert!(r.passes >= 1 && r.elapsed >= Duration::from_millis(30));
+    assert_eq!((r.passes, r.spp), (3, 3));
+    assert_eq!(r.image, render_spp(&scene, s, 3));
 }
 
 #[test]

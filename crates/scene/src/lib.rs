@@ -62,7 +62,7 @@ pub use envmap::{EnvOptions, EnvSource};
 /// The light crate, re-exported: `lumis_scene::lights::…` keeps working.
 pub use lumis_lights as lights;
 pub use lumis_lights::{LightOptions, LightSample, LightSampler, ShadingPoint};
-pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
+pub use parts::{MAX_COORDINATE, MAX_RADIANCE, MAX_RELIABLE_COORDINATE, MIN_RELIABLE_SIZE};
 pub use punctual_light::{PunctualLight, PunctualSample};
 pub use texture::{Texture, Wrap};
 

@@ -23,6 +23,43 @@ pub(crate) const MAX_VERTICES: usize = 1 << 27;
 /// (|x| ≤ 3.4·10³⁸), so every coordinate must be well below 10¹⁹.
 pub const MAX_COORDINATE: f32 = 1e18;
 
+/// Scene scales that render reliably (the image of a scaled scene equals the
+/// unscaled one; `crates/integrators/tests/scale.rs`): the bounding box's
+/// diagonal at least [`MIN_RELIABLE_SIZE`], every coordinate of the mesh and
+/// the camera within ±[`MAX_RELIABLE_COORDINATE`]. Beyond them the watertight
+/// ray/triangle test's products of three coordinates leave f32's normal range
+/// (measured: a Cornell box 3.5·10⁻¹⁴ across loses 4 % of its light, at
+/// coordinates 4·10¹³ 43 %, and renders black from 10¹⁴). A scene outside
+/// gets a warning, not an error: it may still render, less accurately.
+pub const MIN_RELIABLE_SIZE: f32 = 1e-11;
+/// See [`MIN_RELIABLE_SIZE`].
+pub const MAX_RELIABLE_COORDINATE: f32 = 1e12;
+
+/// The warning for a scene outside the reliable range of scales, if it is.
+pub(crate) fn scale_warning(mesh: &TriangleMesh, camera: &Camera) -> Option<String> {
+    let (min, max) = mesh.bounds();
+    if !(min.is_finite() && max.is_finite()) {
+        return None;
+    }
+    let size = (max - min).length();
+    let coord = min
+        .abs()
+        .max(max.abs())
+        .max(camera.position.abs())
+        .max_element();
+    if size < MIN_RELIABLE_SIZE {
+        Some(format!(
+            "the scene is {size:e} across, below {MIN_RELIABLE_SIZE:e}: f32 ray intersection underflows at this scale and the image will be darker or black; scale the scene up"
+        ))
+    } else if coord > MAX_RELIABLE_COORDINATE {
+        Some(format!(
+            "the scene or camera reaches coordinate {coord:e}, beyond ±{MAX_RELIABLE_COORDINATE:e}: f32 ray intersection overflows at this scale and the image will be darker or black; scale the scene down"
+        ))
+    } else {
+        None
+    }
+}
+
 /// Largest accepted emitted radiance per channel (W·sr⁻¹·m⁻²). The Sun's disc is
 /// about 2·10⁷; anything beyond 10²⁰ is a broken file, and keeping radiance this
 /// far below `f32::MAX` leaves room for the path throughput and geometry
@@ -399,6 +436,7 @@ impl Parts {
             lights: t_lights,
         };
         let mut warnings = self.warnings;
+        warnings.extend(scale_warning(&mesh, &camera));
         let environment = match &self.environment {
             Some(opts) => Some(opts.build(&mut warnings)?),
             None => None,

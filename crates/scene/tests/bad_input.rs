@@ -282,12 +282,12 @@ fn absurd_counts_and_instancing_explosions() {
         r#"{"name": "w", "pbrMetallicRoughness": {"metallicFactor": 0}}"#,
         &nodes,
     );
-    let t0 = std::time::Instant::now();
+    // (No clock: the error names the reason, so the loader refused the
+    // DAG instead of instancing its 2^24 copies.)
     match load_text(&dir, "dag.gltf", &text) {
         Err(e) => assert_err_names(&e, "dag.gltf", "cyclic or absurdly deep"),
         Ok(s) => panic!("a 2^24-fold instancing loaded: {} triangles", s.mesh.len()),
     }
-    assert!(t0.elapsed().as_secs_f64() < 10.0);
     // Sparse accessors are not supported: an error, not a silent misread.
     let text = base.replace(
         r#""count": 4, "type": "VEC3""#,

@@ -73,6 +73,9 @@ fn config(cases: u32, seed: u64) -> Config {
         rng_seed: RngSeed::Fixed(seed),
         // Shrinking a failure must not take minutes.
         max_shrink_iters: 256,
+        // A failure is reported with its input, never written into the
+        // source tree (proptest's default persists it beside this file).
+        failure_persistence: None,
         ..Config::default()
     }
 }
