@@ -13,6 +13,11 @@
 //! 2 % scaling of the light-sample or of the BSDF-hit contribution must be
 //! rejected. Fixed seeds; the critical |z| is Šidák-corrected over the
 //! checks that must pass (family α = 1e-4).
+//!
+//! The conductor is seen at θo = 1.2 rad, where Schlick's term at v·h and
+//! at n·h differ by a few percent (a Fresnel evaluated at n·h gives
+//! |z| ≈ 8 with BSDF sampling alone); the plastic at 0.7 rad (dropping its
+//! (1 − F) diffuse factor gives |z| ≈ 30).
 
 mod common;
 
@@ -191,7 +196,7 @@ fn check(name: &str, bsdf: Bsdf, theta_o: f32, spp: impl Fn(IntegratorKind) -> u
 #[test]
 fn glossy_conductor_under_a_large_emitter() {
     let bsdf = Bsdf::conductor(Rgb::new(0.95, 0.64, 0.54), 0.3).unwrap();
-    check("conductor α 0.3", bsdf, 0.9, |k| match k {
+    check("conductor α 0.3", bsdf, 1.2, |k| match k {
         IntegratorKind::Bsdf => 8,
         IntegratorKind::Nee => 64,
         IntegratorKind::Mis => 32,
