@@ -1147,6 +1147,62 @@ fn second_sigint_aborts_at_once() {
     assert!(hidden.is_empty(), "temporary files left: {hidden:?}");
 }
 
+/// A scene outside the range lumis renders reliably (here the OBJ scaled
+/// by 1e14) is rendered with a warning on stderr, not silently black.
+#[test]
+fn out_of_range_scale_is_warned_about() {
+    let d = TempDir::new("scale");
+    let obj: String = OBJ
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(v) => {
+                let c: Vec<String> = v
+                    .split(' ')
+                    .map(|x| format!("{:e}", x.parse::<f64>().unwrap() * 1e14))
+                    .collect();
+                format!("v {}\n", c.join(" "))
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    fs::write(d.path("scene.obj"), obj).unwrap();
+    fs::write(d.path("scene.mtl"), MTL).unwrap();
+    let out = d.s("far.exr");
+    let o = lumis(&[
+        "render",
+        &d.s("scene.obj"),
+        "-o",
+        &out,
+        "--width",
+        "8",
+        "--spp",
+        "1",
+    ]);
+    expect_code(&o, 0);
+    let err = stderr(&o);
+    assert!(
+        err.contains("warning:") && err.contains("f32 ray intersection overflows"),
+        "{err}"
+    );
+    // The unscaled scene has no such warning.
+    let o = lumis(&[
+        "render",
+        &write_obj_scene(&d),
+        "-o",
+        &out,
+        "--width",
+        "8",
+        "--spp",
+        "1",
+    ]);
+    expect_code(&o, 0);
+    assert!(
+        !stderr(&o).contains("f32 ray intersection"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn internal_errors_are_reported_not_panicked() {
     let d = TempDir::new("panic");

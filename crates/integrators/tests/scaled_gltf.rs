@@ -207,3 +207,20 @@ fn wrong_expectations_are_rejected() {
     println!("1e5 with doubled emitter vs unscaled: max |t| = {t:.3} (critical {crit:.3})");
     assert!(t > crit, "doubled emitter not rejected: max |t| = {t}");
 }
+
+/// Through the loader, a scene scaled beyond the reliable range carries a
+/// warning (the CLI prints it) instead of rendering a silent black image,
+/// and one inside it carries none.
+#[test]
+fn loaded_scenes_outside_the_reliable_range_get_a_warning() {
+    let Some(path) = source() else { return };
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    for (s, warned) in [(1e-14, true), (1e-6, false), (1e8, false), (1e14, true)] {
+        let scene = load_json(&rewrite(&doc, s, 1.0), &format!("warn{s:e}"));
+        let has = scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("f32 ray intersection"));
+        assert_eq!(has, warned, "scale {s}: {:?}", scene.warnings);
+    }
+}
