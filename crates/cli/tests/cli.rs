@@ -1089,8 +1089,28 @@ fn sigint_mid_render_writes_the_completed_passes() {
     assert_eq!(v["interrupted"], true);
     let spp = v["spp"].as_u64().unwrap();
     assert!(spp >= 1);
-    // Whole passes only: exactly spp camera rays per pixel.
+    // Whole passes only: exactly spp camera rays per pixel, and the image is
+    // the uninterrupted render of spp passes, bit for bit.
     assert_eq!(v["rays_camera"].as_u64().unwrap(), 64 * 64 * spp);
+    let whole = d.path("whole.exr");
+    let spp = spp.to_string();
+    let o = lumis(&[
+        "render",
+        &scene,
+        "-o",
+        whole.to_str().unwrap(),
+        "--width",
+        "64",
+        "--spp",
+        &spp,
+        "--quiet",
+    ]);
+    expect_code(&o, 0);
+    let whole = lumis_cli::read_exr(&whole).unwrap();
+    assert!(
+        img.pixels == whole.pixels,
+        "the interrupted render is not the {spp}-pass render"
+    );
 }
 
 #[test]
