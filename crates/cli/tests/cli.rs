@@ -5,7 +5,6 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::Duration;
 
 use serde_json::Value;
 
@@ -1025,12 +1024,17 @@ fn diff_errors() {
 /// Reads the child's stderr until the CLI's "first pass done" line (its
 /// ready signal when stderr is not a terminal); returns the child and what
 /// it printed so far. The rest of stderr stays readable from the child.
-fn wait_for_first_pass(mut child: std::process::Child) -> (std::process::Child, String) {
+fn wait_for_first_pass(child: std::process::Child) -> (std::process::Child, String) {
+    wait_for_stderr(child, "first pass done")
+}
+
+/// Reads the child's stderr until `needle` appears (see [`wait_for_first_pass`]).
+fn wait_for_stderr(mut child: std::process::Child, needle: &str) -> (std::process::Child, String) {
     use std::io::Read;
     let mut err = child.stderr.take().expect("stderr piped");
     let mut seen = Vec::new();
     let mut byte = [0u8; 1];
-    while !String::from_utf8_lossy(&seen).contains("first pass done") {
+    while !String::from_utf8_lossy(&seen).contains(needle) {
         match err.read(&mut byte) {
             Ok(1) => seen.push(byte[0]),
             _ => panic!(
@@ -1085,8 +1089,28 @@ fn sigint_mid_render_writes_the_completed_passes() {
     assert_eq!(v["interrupted"], true);
     let spp = v["spp"].as_u64().unwrap();
     assert!(spp >= 1);
-    // Whole passes only: exactly spp camera rays per pixel.
+    // Whole passes only: exactly spp camera rays per pixel, and the image is
+    // the uninterrupted render of spp passes, bit for bit.
     assert_eq!(v["rays_camera"].as_u64().unwrap(), 64 * 64 * spp);
+    let whole = d.path("whole.exr");
+    let spp = spp.to_string();
+    let o = lumis(&[
+        "render",
+        &scene,
+        "-o",
+        whole.to_str().unwrap(),
+        "--width",
+        "64",
+        "--spp",
+        &spp,
+        "--quiet",
+    ]);
+    expect_code(&o, 0);
+    let whole = lumis_cli::read_exr(&whole).unwrap();
+    assert!(
+        img.pixels == whole.pixels,
+        "the interrupted render is not the {spp}-pass render"
+    );
 }
 
 #[test]
@@ -1110,9 +1134,9 @@ fn second_sigint_aborts_at_once() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let (mut child, _) = wait_for_first_pass(child);
+    let (child, _) = wait_for_first_pass(child);
     let pid = child.id().to_string();
-    for _ in 0..2 {
+    let interrupt = || {
         assert!(
             Command::new("kill")
                 .args(["-INT", &pid])
@@ -1120,8 +1144,12 @@ fn second_sigint_aborts_at_once() {
                 .unwrap()
                 .success()
         );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    };
+    interrupt();
+    // Ready signal for the second: the handler has seen the first (two
+    // signals sent back to back could merge into one pending signal).
+    let (mut child, _) = wait_for_stderr(child, "Ctrl-C again to abort");
+    interrupt();
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
     // Whatever the race between the two signals and the end of the pass, an
@@ -1137,6 +1165,62 @@ fn second_sigint_aborts_at_once() {
         .map(|e| e.file_name())
         .collect();
     assert!(hidden.is_empty(), "temporary files left: {hidden:?}");
+}
+
+/// A scene outside the range lumis renders reliably (here the OBJ scaled
+/// by 1e14) is rendered with a warning on stderr, not silently black.
+#[test]
+fn out_of_range_scale_is_warned_about() {
+    let d = TempDir::new("scale");
+    let obj: String = OBJ
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(v) => {
+                let c: Vec<String> = v
+                    .split(' ')
+                    .map(|x| format!("{:e}", x.parse::<f64>().unwrap() * 1e14))
+                    .collect();
+                format!("v {}\n", c.join(" "))
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    fs::write(d.path("scene.obj"), obj).unwrap();
+    fs::write(d.path("scene.mtl"), MTL).unwrap();
+    let out = d.s("far.exr");
+    let o = lumis(&[
+        "render",
+        &d.s("scene.obj"),
+        "-o",
+        &out,
+        "--width",
+        "8",
+        "--spp",
+        "1",
+    ]);
+    expect_code(&o, 0);
+    let err = stderr(&o);
+    assert!(
+        err.contains("warning:") && err.contains("f32 ray intersection overflows"),
+        "{err}"
+    );
+    // The unscaled scene has no such warning.
+    let o = lumis(&[
+        "render",
+        &write_obj_scene(&d),
+        "-o",
+        &out,
+        "--width",
+        "8",
+        "--spp",
+        "1",
+    ]);
+    expect_code(&o, 0);
+    assert!(
+        !stderr(&o).contains("f32 ray intersection"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
