@@ -218,8 +218,11 @@ impl Doc {
 
     fn material(&mut self, name: &str, m: &Mat) -> usize {
         let v = match m {
+            // specularFactor 0: a pure Lambertian surface (SCENES.md), as
+            // scenes written for comparison with other renderers do.
             Mat::Diffuse(c) => json!({"name": name, "pbrMetallicRoughness": {
-                "baseColorFactor": [c.x, c.y, c.z, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
+                "baseColorFactor": [c.x, c.y, c.z, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0},
+                "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}}}),
             Mat::Metal(c, r) => json!({"name": name, "pbrMetallicRoughness": {
                 "baseColorFactor": [c.x, c.y, c.z, 1.0], "metallicFactor": 1.0, "roughnessFactor": r}}),
             Mat::Glass(ior) => json!({"name": name, "pbrMetallicRoughness": {
@@ -231,10 +234,11 @@ impl Doc {
                 let f = *le / s;
                 let mut v = json!({"name": name, "pbrMetallicRoughness": {
                         "baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0},
-                    "emissiveFactor": [f.x, f.y, f.z]});
+                    "emissiveFactor": [f.x, f.y, f.z],
+                    "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}}});
                 if s != 1.0 {
-                    v["extensions"] =
-                        json!({"KHR_materials_emissive_strength": {"emissiveStrength": s}});
+                    v["extensions"]["KHR_materials_emissive_strength"] =
+                        json!({"emissiveStrength": s});
                 }
                 v
             }
@@ -307,6 +311,9 @@ impl Doc {
     pub(crate) fn write(self, path: &Path, description: &str) -> anyhow::Result<()> {
         let mut used = vec!["KHR_materials_emissive_strength"];
         let text = serde_json::to_string(&self.materials)?;
+        if text.contains("KHR_materials_specular") {
+            used.push("KHR_materials_specular");
+        }
         if text.contains("KHR_materials_transmission") {
             used.extend(["KHR_materials_transmission", "KHR_materials_ior"]);
         }
