@@ -11,12 +11,16 @@
 //!   scene (or the first; or all root nodes when there is no scene), placed by
 //!   the node hierarchy; other modes are skipped with a warning naming the mesh;
 //!   one mesh object per mesh instance (node);
-//! * materials, in this order: `transmissionFactor` > 0 → smooth dielectric with
-//!   `KHR_materials_ior` (1.5), a warning when rough; `metallicFactor` ≥ 0.5 →
-//!   GGX conductor, F0 = base colour, α = roughness²; `KHR_materials_specular`
-//!   with `specularFactor` > 0 → plastic (IOR from `KHR_materials_ior`, 1.5;
-//!   α = roughness²); else Lambertian with albedo = `baseColorFactor` (× the
-//!   base-colour texture, decoded from sRGB, at TEXCOORD_0);
+//! * materials: the glTF metallic-roughness BSDF of SCENES.md
+//!   ([`lumis_materials::MetallicRoughness`]: metallic, roughness,
+//!   `KHR_materials_ior` (1.5), `KHR_materials_specular` (factor 1 and
+//!   colour white when absent), `KHR_materials_transmission`, smooth or
+//!   rough); where it reduces exactly to an older model that model is used:
+//!   metallic 0, transmission 0 and `specularFactor` 0 → Lambertian with
+//!   albedo = base colour; metallic 1 → GGX conductor, F0 = base colour,
+//!   α = roughness²; metallic 0, transmission 1, roughness 0 → smooth
+//!   dielectric. The base-colour texture (sRGB, TEXCOORD_0) multiplies the
+//!   base colour;
 //! * emission = `emissiveFactor` × `emissiveStrength` (1) × the mean of the
 //!   emissive texture: emissive textures are approximated by their mean colour
 //!   (with a warning) so that an emitter's radiance is constant per material, as
@@ -38,7 +42,7 @@ use lumis_materials::{Bsdf, Material};
 use crate::parts::{
     ColourKind, MAX_RADIANCE, MAX_TRIANGLES, MAX_VERTICES, Parts, sanitize_colour, sanitize_scalar,
 };
-use crate::texture::Wrap;
+use crate::texture::{MaterialMaps, TexRef, UvTransform, Wrap};
 use crate::{Camera, LoadOptions, SceneError, Texture};
 
 /// Extensions whose presence in `extensionsRequired` we accept.
@@ -48,7 +52,20 @@ const SUPPORTED_REQUIRED: &[&str] = &[
     "KHR_materials_ior",
     "KHR_materials_specular",
     "KHR_lights_punctual",
+    "KHR_lights_punctual",
     "KHR_mesh_quantization",
+    "KHR_texture_transform",
+];
+
+/// Extensions lumis models (others in `extensionsUsed`: one warning each).
+const MODELLED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_emissive_strength",
+    "KHR_materials_transmission",
+    "KHR_materials_ior",
+    "KHR_materials_specular",
+    "KHR_lights_punctual",
+    "KHR_mesh_quantization",
+    "KHR_texture_transform",
 ];
 
 /// An accessor without a buffer view is all zeros; cap what we allocate for it.
@@ -156,7 +173,8 @@ struct Loader<'a> {
     /// glTF material index → our index.
     material_map: HashMap<usize, u32>,
     /// glTF texture index → our texture index (None: failed to decode).
-    image_map: HashMap<usize, Option<u32>>,
+    /// (glTF texture, sRGB?) → our texture index (None: failed to decode).
+    image_map: HashMap<(usize, bool), Option<u32>>,
     default_material: Option<u32>,
 }
 
@@ -460,8 +478,9 @@ impl<'a> Loader<'a> {
     }
 
     /// Decode (once) the image of glTF texture `tex`, with its sampler's wraps.
-    fn texture(&mut self, tex: gltf::Texture, purpose: &str) -> Option<u32> {
-        if let Some(&t) = self.image_map.get(&tex.index()) {
+    /// Decoded with (`srgb`) or without the sRGB curve.
+    fn texture_as(&mut self, tex: gltf::Texture, purpose: &str, srgb: bool) -> Option<u32> {
+        if let Some(&t) = self.image_map.get(&(tex.index(), srgb)) {
             return t;
         }
         let image = tex.source();
@@ -473,9 +492,13 @@ impl<'a> Loader<'a> {
             gltf::image::Source::View { view, .. } => self.view_bytes(&view).map(<[u8]>::to_vec),
             gltf::image::Source::Uri { uri, .. } => self.read_uri(uri),
         };
-        let decoded = bytes
-            .map_err(|e| e.to_string())
-            .and_then(|b| Texture::decode_srgb(name.clone(), &b));
+        let decoded = bytes.map_err(|e| e.to_string()).and_then(|b| {
+            if srgb {
+                Texture::decode_srgb(name.clone(), &b)
+            } else {
+                Texture::decode_linear(name.clone(), &b)
+            }
+        });
         let wrap = |w: gltf::texture::WrappingMode| match w {
             gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
             gltf::texture::WrappingMode::MirroredRepeat => Wrap::Mirror,
@@ -493,8 +516,40 @@ impl<'a> Loader<'a> {
                 None
             }
         };
-        self.image_map.insert(tex.index(), result);
+        self.image_map.insert((tex.index(), srgb), result);
         result
+    }
+
+    /// A material's texture reference: the decoded texture, its
+    /// `KHR_texture_transform` (whose `texCoord` overrides the info's) and a
+    /// warning for TEXCOORD sets other than 0 (read as TEXCOORD_0).
+    fn tex_ref(
+        &mut self,
+        info: &gltf::texture::Info,
+        material: &str,
+        purpose: &str,
+        srgb: bool,
+    ) -> Option<TexRef> {
+        let (transform, tex_coord) = match info.texture_transform() {
+            Some(t) => (
+                UvTransform::new(t.offset(), t.rotation(), t.scale()),
+                t.tex_coord().unwrap_or(info.tex_coord()),
+            ),
+            None => (UvTransform::IDENTITY, info.tex_coord()),
+        };
+        if !transform.m.iter().flatten().all(|x| x.is_finite()) {
+            self.warn(format!(
+                "material '{material}': non-finite KHR_texture_transform on the {purpose} texture, ignored"
+            ));
+            return None;
+        }
+        if tex_coord != 0 {
+            self.warn(format!(
+                "material '{material}': {purpose} texture uses TEXCOORD_{tex_coord}, read as TEXCOORD_0"
+            ));
+        }
+        let texture = self.texture_as(info.texture(), purpose, srgb)?;
+        Some(TexRef { texture, transform })
     }
 
     /// Our material index for a primitive's material (mapped once).
@@ -556,37 +611,81 @@ impl<'a> Loader<'a> {
             .transmission()
             .map(|t| t.transmission_factor())
             .unwrap_or(0.0);
-        let specular = m.specular().map(|s| s.specular_factor());
-        let bsdf = if transmission > 0.0 {
-            if roughness > 0.0 {
-                self.warn(format!(
-                    "material '{name}': rough transmission (roughness {roughness}) is rendered as smooth glass"
-                ));
-            }
-            Bsdf::Dielectric { eta: ior }
-        } else if pbr.metallic_factor() >= 0.5 {
-            Bsdf::Conductor { f0: base, alpha }
-        } else if specular.is_some_and(|s| s > 0.0) {
-            Bsdf::Plastic {
-                albedo: base,
-                eta: ior,
-                alpha,
-            }
+        // KHR_materials_specular: absent = factor 1, colour white (glTF).
+        let (specular, specular_color) = m.specular().map_or((1.0, Vec3::ONE), |s| {
+            (
+                s.specular_factor(),
+                Vec3::from_array(s.specular_color_factor()),
+            )
+        });
+        let specular = sanitize_scalar(
+            specular,
+            0.0,
+            1.0,
+            1.0,
+            file,
+            &name,
+            "specularFactor",
+            &mut w,
+        );
+        let metallic = sanitize_scalar(
+            pbr.metallic_factor(),
+            0.0,
+            1.0,
+            1.0,
+            file,
+            &name,
+            "metallicFactor",
+            &mut w,
+        );
+        let transmission = sanitize_scalar(
+            transmission,
+            0.0,
+            1.0,
+            0.0,
+            file,
+            &name,
+            "transmissionFactor",
+            &mut w,
+        );
+        let specular_color = if specular_color.is_finite() {
+            specular_color.max(Vec3::ZERO)
         } else {
-            Bsdf::Diffuse { albedo: base }
+            Vec3::ONE
         };
+        // The metallic-roughness BSDF (SCENES.md); where it reduces exactly
+        // to one of the older models, that model (same image, cheaper).
+        let mr_texture = pbr.metallic_roughness_texture();
+        let bsdf = if metallic == 0.0 && transmission == 0.0 && specular == 0.0 {
+            Bsdf::Diffuse { albedo: base }
+        } else if metallic == 1.0 && mr_texture.is_none() {
+            Bsdf::Conductor { f0: base, alpha }
+        } else if metallic == 0.0 && transmission == 1.0 && roughness == 0.0 {
+            Bsdf::Dielectric { eta: ior }
+        } else {
+            Bsdf::MetallicRoughness(lumis_materials::MetallicRoughness {
+                base,
+                metallic,
+                roughness,
+                eta: ior,
+                specular,
+                specular_color,
+                transmission,
+            })
+        };
+        let mut maps = MaterialMaps::default();
         let base_color_texture = match pbr.base_color_texture() {
             Some(info) if !matches!(bsdf, Bsdf::Dielectric { .. }) => {
-                if info.tex_coord() != 0 {
-                    self.warn(format!(
-                        "material '{name}': base colour texture uses TEXCOORD_{}, read as TEXCOORD_0",
-                        info.tex_coord()
-                    ));
-                }
-                self.texture(info.texture(), "base colour")
+                maps.base_color = self.tex_ref(&info, &name, "base colour", true);
+                maps.base_color.map(|r| r.texture)
             }
             _ => None,
         };
+        if let Some(info) = mr_texture
+            && matches!(bsdf, Bsdf::MetallicRoughness(_))
+        {
+            maps.metallic_roughness = self.tex_ref(&info, &name, "metallic-roughness", false);
+        }
         let ef = m.emissive_factor();
         let strength = sanitize_scalar(
             m.emissive_strength().unwrap_or(1.0),
@@ -610,13 +709,19 @@ impl<'a> Loader<'a> {
         self.parts.warnings.append(&mut w);
         if emission != Vec3::ZERO
             && let Some(info) = m.emissive_texture()
-            && let Some(t) = self.texture(info.texture(), "emissive")
+            && let Some(r) = self.tex_ref(&info, &name, "emissive", true)
         {
-            let mean = self.parts.textures[t as usize].mean();
+            // Radiance per texel; the light selector's power uses the mean
+            // (any texel > 0 makes the mean > 0, so selection stays unbiased).
+            let mean = self.parts.textures[r.texture as usize].mean();
+            maps.emissive = Some(r);
+            maps.emission_factor = emission;
             emission *= mean;
-            self.warn(format!(
-                "material '{name}': emissive texture approximated by its mean colour {mean:?}"
-            ));
+        }
+        if maps != MaterialMaps::default() {
+            let mi = self.parts.materials.len();
+            self.parts.maps.resize(mi, MaterialMaps::default());
+            self.parts.maps.push(maps);
         }
         self.parts.materials.push(Material {
             name,
@@ -732,8 +837,10 @@ impl<'a> Loader<'a> {
     fn run(mut self, blob: Option<Vec<u8>>, opts: &LoadOptions) -> Result<Parts, SceneError> {
         self.load_buffers(blob)?;
         let doc = self.doc;
-        if doc.extensions_used().any(|e| e == "KHR_texture_transform") {
-            self.warn("KHR_texture_transform is not supported; texture transforms are ignored");
+        for ext in doc.extensions_used() {
+            if !MODELLED_EXTENSIONS.contains(&ext) {
+                self.warn(format!("extension {ext} is not modelled and is ignored"));
+            }
         }
 
         let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {

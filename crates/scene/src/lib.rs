@@ -64,7 +64,7 @@ pub use lumis_lights as lights;
 pub use lumis_lights::{LightOptions, LightSample, LightSampler, ShadingPoint};
 pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
 pub use punctual_light::{PunctualLight, PunctualSample};
-pub use texture::{Texture, Wrap};
+pub use texture::{MaterialMaps, TexRef, Texture, UvTransform, Wrap};
 
 /// Options for [`load`].
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -151,8 +151,12 @@ pub struct Scene {
     pub accel: Accel,
     /// Indexed by `mesh.material`.
     pub materials: Vec<Material>,
-    /// Indexed by `Material::base_color_texture`.
+    /// Indexed by `Material::base_color_texture` and the [`MaterialMaps`].
     pub textures: Vec<Texture>,
+    /// Further textures of each material (indexed like `materials`; may be
+    /// shorter — the rest have none): glTF metallic-roughness, emissive,
+    /// texture transforms.
+    pub maps: Vec<MaterialMaps>,
     pub camera: Camera,
     pub lights: LightSampler,
     /// Everything the loader ignored or approximated, one message each.
@@ -211,6 +215,7 @@ impl Scene {
             mesh,
             materials,
             textures,
+            maps: Vec::new(),
             camera: Some(camera),
             warnings: Vec::new(),
             defaults: RenderDefaults::default(),
@@ -288,27 +293,70 @@ impl Scene {
         &self.materials[(m as usize).min(self.materials.len() - 1)]
     }
 
-    /// The BSDF at a surface point, with the base-colour texture (if any)
-    /// sampled at the hit's texture coordinates and multiplied in.
+    /// The BSDF at a surface point, textures applied: the base colour (the
+    /// material's [`MaterialMaps`] or its legacy base-colour texture), and for
+    /// the metallic-roughness model its metallic (B) and roughness (G).
     #[inline]
     pub fn bsdf(&self, si: &SurfaceInteraction) -> Bsdf {
-        let m = &self.materials[(si.material as usize).min(self.materials.len() - 1)];
-        match m
-            .base_color_texture
-            .and_then(|t| self.textures.get(t as usize))
+        let mi = (si.material as usize).min(self.materials.len() - 1);
+        let m = &self.materials[mi];
+        let Some(maps) = self.maps.get(mi) else {
+            return match m
+                .base_color_texture
+                .and_then(|t| self.textures.get(t as usize))
+            {
+                Some(tex) => m.bsdf.with_base_color(tex.sample(si.uv)),
+                None => m.bsdf,
+            };
+        };
+        let mut bsdf = m.bsdf;
+        if let Some(texel) = self.texel(maps.base_color, si.uv) {
+            bsdf = bsdf.with_base_color(texel);
+        }
+        if let Bsdf::MetallicRoughness(p) = &mut bsdf
+            && let Some(mr) = self.texel(maps.metallic_roughness, si.uv)
         {
-            Some(tex) => m.bsdf.with_base_color(tex.sample(si.uv)),
-            None => m.bsdf,
+            p.metallic = (p.metallic * mr.z).clamp(0.0, 1.0);
+            p.roughness = (p.roughness * mr.y).clamp(0.0, 1.0);
+        }
+        bsdf
+    }
+
+    /// The texel of a texture reference at `uv` (its transform applied).
+    #[inline]
+    fn texel(&self, r: Option<TexRef>, uv: glam::Vec2) -> Option<Rgb> {
+        let r = r?;
+        Some(
+            self.textures
+                .get(r.texture as usize)?
+                .sample(r.transform.apply(uv)),
+        )
+    }
+
+    /// Emitted radiance at a surface point (two-sided, so independent of the
+    /// direction): with an emissive texture, its texel times the factor.
+    #[inline]
+    pub fn emission(&self, si: &SurfaceInteraction) -> Rgb {
+        self.emission_uv(si.material, si.uv)
+    }
+
+    #[inline]
+    fn emission_uv(&self, material: u32, uv: glam::Vec2) -> Rgb {
+        let mi = (material as usize).min(self.materials.len() - 1);
+        let m = &self.materials[mi];
+        if !m.is_emissive() {
+            return Rgb::ZERO;
+        }
+        match self.maps.get(mi) {
+            Some(maps) if maps.emissive.is_some() => self
+                .texel(maps.emissive, uv)
+                .map_or(m.emission, |t| maps.emission_factor * t),
+            _ => m.emission,
         }
     }
 
-    /// Emitted radiance at a surface point (two-sided, so independent of the direction).
-    #[inline]
-    pub fn emission(&self, si: &SurfaceInteraction) -> Rgb {
-        self.materials[(si.material as usize).min(self.materials.len() - 1)].emission
-    }
-
-    /// Emitted radiance of triangle `prim` (for light samples).
+    /// Emitted radiance of triangle `prim` (for light samples), the
+    /// material's constant radiance (an emissive texture's mean).
     #[inline]
     pub fn emission_of(&self, prim: u32) -> Rgb {
         self.material_of(prim).emission
@@ -342,7 +390,7 @@ impl Scene {
         Some(match any {
             AnyLightSample::Triangle { mut sample, select } => {
                 if sample.prim != u32::MAX {
-                    sample.radiance = self.emission_of(sample.prim);
+                    sample.radiance = self.emission_at(sample.prim, sample.p);
                 }
                 sample.pdf *= select;
                 sample
@@ -372,6 +420,32 @@ impl Scene {
                 prim: u32::MAX,
             },
         })
+    }
+
+    /// Emitted radiance of triangle `prim` at the point `p` on it (for light
+    /// samples): the emissive texture's texel there, if any.
+    #[inline]
+    pub fn emission_at(&self, prim: u32, p: Vec3) -> Rgb {
+        let material = self.mesh.material.get(prim as usize).copied().unwrap_or(0);
+        let mi = (material as usize).min(self.materials.len() - 1);
+        if self.maps.get(mi).is_none_or(|m| m.emissive.is_none()) {
+            return self.materials[mi].emission;
+        }
+        let Some(v) = self.mesh.try_vertices(prim) else {
+            return self.materials[mi].emission;
+        };
+        // Barycentrics of p (on the triangle) by areas.
+        let n = (v[1] - v[0]).cross(v[2] - v[0]);
+        let nn = n.length_squared();
+        if nn.is_nan() || nn <= 0.0 {
+            return self.materials[mi].emission;
+        }
+        let b1 = (p - v[0]).cross(v[2] - v[0]).dot(n) / nn;
+        let b2 = (v[1] - v[0]).cross(p - v[0]).dot(n) / nn;
+        let [i0, i1, i2] = self.mesh.triangles[prim as usize];
+        let uv = |i: u32| self.mesh.uvs.get(i as usize).copied().unwrap_or_default();
+        let t = uv(i0) * (1.0 - b1 - b2) + uv(i1) * b1 + uv(i2) * b2;
+        self.emission_uv(material, t)
     }
 
     /// Axis-aligned bounds of the scene.

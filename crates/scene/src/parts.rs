@@ -134,6 +134,8 @@ pub(crate) struct Parts {
     pub mesh: TriangleMesh,
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
+    /// Per material (may be shorter than `materials`: the rest have none).
+    pub maps: Vec<crate::texture::MaterialMaps>,
     pub camera: Option<Camera>,
     pub warnings: Vec<String>,
     pub defaults: RenderDefaults,
@@ -178,6 +180,7 @@ impl Parts {
             mesh,
             materials,
             textures,
+            maps,
             camera,
             warnings,
             defaults: _,
@@ -229,6 +232,22 @@ impl Parts {
             mat
         }));
         self.textures.extend(textures);
+        if !maps.is_empty() {
+            let shift = |r: Option<crate::texture::TexRef>| {
+                r.map(|r| crate::texture::TexRef {
+                    texture: r.texture + tbase,
+                    ..r
+                })
+            };
+            self.maps.resize(mbase as usize, Default::default());
+            self.maps
+                .extend(maps.into_iter().map(|m| crate::texture::MaterialMaps {
+                    base_color: shift(m.base_color),
+                    metallic_roughness: shift(m.metallic_roughness),
+                    emissive: shift(m.emissive),
+                    ..m
+                }));
+        }
         if self.camera.is_none()
             && let Some(c) = camera
         {
@@ -409,6 +428,7 @@ impl Parts {
             accel,
             materials: self.materials,
             textures: self.textures,
+            maps: self.maps,
             camera,
             lights,
             warnings,

@@ -48,6 +48,76 @@ pub struct Texture {
     pub wrap_v: Wrap,
 }
 
+/// `KHR_texture_transform`: uv′ = T(offset) · R(rotation) · S(scale) · uv,
+/// with R = [[cos r, sin r], [−sin r, cos r]] (the extension's matrices, in
+/// glTF's uv convention: origin top-left, v down).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    /// Rows of the 2×3 affine matrix.
+    pub m: [[f32; 3]; 2],
+}
+
+impl Default for UvTransform {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl UvTransform {
+    /// No transform.
+    pub const IDENTITY: UvTransform = UvTransform {
+        m: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+    };
+
+    /// From the extension's `offset`, `rotation` (radians) and `scale`.
+    pub fn new(offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> UvTransform {
+        let (s, c) = rotation.sin_cos();
+        UvTransform {
+            m: [
+                [c * scale[0], s * scale[1], offset[0]],
+                [-s * scale[0], c * scale[1], offset[1]],
+            ],
+        }
+    }
+
+    /// The transformed coordinates.
+    #[inline]
+    pub fn apply(&self, uv: Vec2) -> Vec2 {
+        let [a, b] = self.m;
+        Vec2::new(
+            a[0] * uv.x + a[1] * uv.y + a[2],
+            b[0] * uv.x + b[1] * uv.y + b[2],
+        )
+    }
+}
+
+/// A material's reference to a texture: which texture, which TEXCOORD set
+/// (only 0 is stored by the mesh; the loader warns for others) and its
+/// `KHR_texture_transform`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexRef {
+    /// Index into the scene's textures.
+    pub texture: u32,
+    /// The uv transform.
+    pub transform: UvTransform,
+}
+
+/// The textures of one material beyond the legacy base-colour slot of
+/// [`lumis_materials::Material`] (indexed like the scene's materials).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MaterialMaps {
+    /// `baseColorTexture` (sRGB), with its transform; replaces
+    /// `Material::base_color_texture` when set.
+    pub base_color: Option<TexRef>,
+    /// `metallicRoughnessTexture` (linear; B = metallic, G = roughness).
+    pub metallic_roughness: Option<TexRef>,
+    /// `emissiveTexture` (sRGB): the radiance at a point is
+    /// `emission_factor` × its texel.
+    pub emissive: Option<TexRef>,
+    /// `emissiveFactor` × `emissiveStrength` (used with `emissive`).
+    pub emission_factor: Rgb,
+}
+
 /// The sRGB electro-optical transfer function (IEC 61966-2-1): encoded value
 /// in [0, 1] to linear.
 #[inline]
@@ -133,6 +203,12 @@ impl Texture {
         (sum / self.pixels.len().max(1) as f64).as_vec3()
     }
 
+    /// Decode an encoded PNG or JPEG image whose values are already linear
+    /// (metallic-roughness, normal maps) without the sRGB transfer function.
+    pub fn decode_linear(name: impl Into<String>, bytes: &[u8]) -> Result<Texture, String> {
+        Self::decode(name.into(), bytes, false)
+    }
+
     /// Decode an encoded PNG or JPEG image (sRGB) to a linear texture.
     ///
     /// Decoding is bounded (at most 16384 pixels a side, 2^26 pixels in all,
@@ -140,7 +216,11 @@ impl Texture {
     /// or a tiny compressed file that inflates to one (a "decompression bomb"),
     /// fails cleanly instead of allocating gigabytes.
     pub fn decode_srgb(name: impl Into<String>, bytes: &[u8]) -> Result<Texture, String> {
-        let name = name.into();
+        Self::decode(name.into(), bytes, true)
+    }
+
+    fn decode(name: String, bytes: &[u8], srgb: bool) -> Result<Texture, String> {
+        let tf = |x: f32| if srgb { srgb_to_linear(x) } else { x };
         let reader = || {
             let mut r = image::ImageReader::new(std::io::Cursor::new(bytes))
                 .with_guessed_format()
@@ -168,7 +248,7 @@ impl Texture {
         let (w, h) = (img.width(), img.height());
         let pixels: Vec<Rgb> = if img.color().bytes_per_pixel() / img.color().channel_count() == 1 {
             // 8-bit channels: convert through a 256-entry table, no f32 copy.
-            let lut: [f32; 256] = std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0));
+            let lut: [f32; 256] = std::array::from_fn(|i| tf(i as f32 / 255.0));
             img.to_rgb8()
                 .pixels()
                 .map(|p| Vec3::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]))
@@ -180,7 +260,7 @@ impl Texture {
                     // Float images may hold anything; keep texels finite and in [0, 1].
                     let c = |x: f32| {
                         if x.is_finite() {
-                            srgb_to_linear(x.clamp(0.0, 1.0))
+                            tf(x.clamp(0.0, 1.0))
                         } else {
                             0.0
                         }
@@ -239,6 +319,40 @@ mod tests {
         for u in [f32::NAN, f32::INFINITY, -1e30, 1e30] {
             assert!(t.sample(Vec2::new(u, u)).is_finite());
         }
+    }
+
+    /// Pixel-exact lookups through `KHR_texture_transform` and each wrap
+    /// mode: texel centres of a 4×2 ramp land exactly on their values.
+    #[test]
+    fn texture_transform_and_wraps_are_pixel_exact() {
+        let px: Vec<Rgb> = (0..8).map(|i| Vec3::splat(i as f32)).collect();
+        let mut t = Texture::new("r", 4, 2, px).unwrap();
+        // Offset by one texel in u, scale 2 in v.
+        let tr = UvTransform::new([0.25, 0.0], 0.0, [1.0, 2.0]);
+        // uv (0.125, 0.125) → (0.375, 0.25): texel (1, 0).
+        assert_eq!(
+            t.sample(tr.apply(Vec2::new(0.125, 0.125))),
+            Vec3::splat(1.0)
+        );
+        // Rotation by π/2: (u, v) → (v, −u) (R = [[c, s], [−s, c]]).
+        let rot = UvTransform::new([0.0, 0.0], std::f32::consts::FRAC_PI_2, [1.0, 1.0]);
+        let uv = rot.apply(Vec2::new(0.25, 0.625));
+        assert!((uv - Vec2::new(0.625, -0.25)).length() < 1e-6);
+        // Repeat: v = −0.25 is row 1 (v = 0.75), u = 0.625 is texel 2 → 6.
+        assert_eq!(t.sample(Vec2::new(0.625, -0.25)), Vec3::splat(6.0));
+        // Mirror: u = 1.125 mirrors to 0.875 → texel 3; v = 0.25 row 0.
+        t.wrap_u = Wrap::Mirror;
+        assert_eq!(t.sample(Vec2::new(1.125, 0.25)), Vec3::splat(3.0));
+        assert_eq!(t.sample(Vec2::new(-0.125, 0.25)), Vec3::splat(0.0));
+        // Clamp: far outside reads the edge texel exactly.
+        t.wrap_u = Wrap::Clamp;
+        t.wrap_v = Wrap::Clamp;
+        assert_eq!(t.sample(Vec2::new(5.0, 0.25)), Vec3::splat(3.0));
+        assert_eq!(t.sample(Vec2::new(-3.0, 9.0)), Vec3::splat(4.0));
+        assert_eq!(
+            UvTransform::IDENTITY.apply(Vec2::new(0.3, 0.7)),
+            Vec2::new(0.3, 0.7)
+        );
     }
 
     #[test]

@@ -43,8 +43,20 @@ fn gltf_colours_are_clamped_with_a_warning() {
         {"attributes": {"POSITION": 0}, "indices": 1, "material": 3}"#;
     let extra = r#""extensionsUsed": ["KHR_materials_emissive_strength"],"#;
     let s = load_text(&dir, "c.gltf", &common::quad_gltf(extra, prims, mats, NODE)).unwrap();
+    // A glTF non-metal has a specular layer (SCENES.md): the base colour
+    // is clamped either way.
     assert_eq!(
+        s.materials[0].bsdf.with_base_color(Vec3::ONE),
         s.materials[0].bsdf,
+    );
+    let lumis_materials::Bsdf::MetallicRoughness(p) = s.materials[0].bsdf else {
+        panic!(
+            "expected the metallic-roughness BSDF: {:?}",
+            s.materials[0].bsdf
+        );
+    };
+    assert_eq!(
+        Bsdf::Diffuse { albedo: p.base },
         Bsdf::Diffuse {
             albedo: Vec3::new(0.0, 1.0, 0.5)
         }

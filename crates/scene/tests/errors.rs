@@ -27,11 +27,19 @@ fn valid_quad_loads() {
     let s = load_text(&dir, "quad.gltf", &common::quad_gltf("", "", DIFFUSE, NODE)).unwrap();
     assert_eq!(s.mesh.len(), 2);
     assert_eq!(s.mesh.object_names, vec!["quad node".to_string()]);
+    // A glTF non-metal keeps its specular layer (F0 = 0.04, SCENES.md);
+    // roughness defaults to 1.
     assert_eq!(
         s.materials[0].bsdf,
-        Bsdf::Diffuse {
-            albedo: glam::Vec3::splat(0.5)
-        }
+        Bsdf::MetallicRoughness(lumis_materials::MetallicRoughness {
+            base: glam::Vec3::splat(0.5),
+            metallic: 0.0,
+            roughness: 1.0,
+            eta: 1.5,
+            specular: 1.0,
+            specular_color: glam::Vec3::ONE,
+            transmission: 0.0,
+        })
     );
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
 }
@@ -324,7 +332,7 @@ fn glb_roundtrip() {
 #[test]
 fn gltf_material_mapping() {
     let dir = common::temp_dir("materials");
-    let mats = r#"{"name": "glass", "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1}, "KHR_materials_ior": {"ior": 1.33}}, "pbrMetallicRoughness": {"roughnessFactor": 0.3}},
+    let mats = r#"{"name": "glass", "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1}, "KHR_materials_ior": {"ior": 1.33}}, "pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0.3}},
         {"name": "metal", "pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.7, 1], "metallicFactor": 0.5, "roughnessFactor": 0.4}},
         {"name": "plastic", "extensions": {"KHR_materials_specular": {"specularFactor": 1}}, "pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0.5}},
         {"name": "diffuse", "pbrMetallicRoughness": {"metallicFactor": 0.2}, "emissiveFactor": [1, 0.5, 0], "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4}}}"#;
@@ -340,25 +348,47 @@ fn gltf_material_mapping() {
     )
     .unwrap();
     use glam::Vec3;
-    assert_eq!(s.materials[0].bsdf, Bsdf::Dielectric { eta: 1.33 });
+    use lumis_materials::MetallicRoughness;
+    // Rough glass: the rough dielectric inside the metallic-roughness BSDF
+    // (no "rendered smooth" warning any more).
+    let Bsdf::MetallicRoughness(glass) = s.materials[0].bsdf else {
+        panic!("{:?}", s.materials[0])
+    };
+    assert_eq!(
+        (glass.eta, glass.transmission, glass.metallic),
+        (1.33, 1.0, 0.0)
+    );
+    assert_eq!(glass.roughness, 0.3);
     assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("glass") && w.contains("smooth")),
+        !s.warnings.iter().any(|w| w.contains("smooth")),
         "{:?}",
         s.warnings
     );
-    let Bsdf::Conductor { f0, alpha } = s.materials[1].bsdf else {
-        panic!()
-    };
-    assert_eq!(f0, Vec3::new(0.9, 0.8, 0.7));
-    assert!((alpha - 0.16).abs() < 1e-6);
-    let Bsdf::Plastic { eta, alpha, .. } = s.materials[2].bsdf else {
-        panic!("{:?}", s.materials[2])
-    };
-    assert_eq!(eta, 1.5);
-    assert!((alpha - 0.25).abs() < 1e-6);
-    assert_eq!(s.materials[3].bsdf, Bsdf::Diffuse { albedo: Vec3::ONE });
+    // metallic 0.5: the mix of both lobes, not a threshold.
+    assert_eq!(
+        s.materials[1].bsdf,
+        Bsdf::MetallicRoughness(MetallicRoughness {
+            base: Vec3::new(0.9, 0.8, 0.7),
+            metallic: 0.5,
+            roughness: 0.4,
+            ..MetallicRoughness::default()
+        })
+    );
+    assert_eq!(
+        s.materials[2].bsdf,
+        Bsdf::MetallicRoughness(MetallicRoughness {
+            metallic: 0.0,
+            roughness: 0.5,
+            ..MetallicRoughness::default()
+        })
+    );
+    assert_eq!(
+        s.materials[3].bsdf,
+        Bsdf::MetallicRoughness(MetallicRoughness {
+            metallic: 0.2,
+            ..MetallicRoughness::default()
+        })
+    );
     assert_eq!(s.materials[3].emission, Vec3::new(4.0, 2.0, 0.0));
     assert_eq!(s.lights.num_emissive_triangles(), 2);
 }
