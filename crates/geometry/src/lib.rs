@@ -25,7 +25,7 @@ pub mod test_util;
 pub mod wide;
 
 pub use accel::{Accel, Hit, default_build_params};
-pub use mesh::{MeshError, SurfaceInteraction, TriangleMesh};
+pub use mesh::{MeshError, SurfaceInteraction, TriangleMesh, VertexAttributes};
 pub use ray::Ray;
 pub use spawn::{
     MACHINE_EPSILON, SHADOW_EPSILON, gamma, next_float_down, next_float_up, offset_ray_origin,

@@ -3,7 +3,7 @@
 use crate::accel::Hit;
 use crate::ray::Ray;
 use crate::spawn::gamma;
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use std::fmt;
 
 /// The whole scene's triangles, flattened into one indexed mesh in world space.
@@ -30,6 +30,59 @@ pub struct TriangleMesh {
     pub object: Vec<u32>,
     /// Name of each object.
     pub object_names: Vec<String>,
+    /// Optional per-vertex attributes (each empty when no vertex has it, else
+    /// one entry per position): plain scenes carry none and pay nothing.
+    pub attributes: VertexAttributes,
+}
+
+/// Optional per-vertex attributes of a [`TriangleMesh`] (materials' inputs
+/// beyond TEXCOORD_0). Each vector is empty (absent for every vertex) or has
+/// one entry per position.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VertexAttributes {
+    /// Tangents (world space, unit xyz; w = ±1, the bitangent's handedness:
+    /// b = w · (n × t)); zero means "none" (glTF `TANGENT` or MikkTSpace).
+    pub tangents: Vec<Vec4>,
+    /// TEXCOORD_1.
+    pub uvs1: Vec<Vec2>,
+    /// COLOR_0 (linear RGBA; white where the source had none).
+    pub colors: Vec<Vec4>,
+}
+
+impl VertexAttributes {
+    /// True when no attribute is stored.
+    pub fn is_empty(&self) -> bool {
+        self.tangents.is_empty() && self.uvs1.is_empty() && self.colors.is_empty()
+    }
+
+    /// Pads every non-empty attribute to `n` vertices with its neutral value
+    /// (no tangent, uv (0, 0), white).
+    pub fn pad_to(&mut self, n: usize) {
+        if !self.tangents.is_empty() {
+            self.tangents.resize(n, Vec4::ZERO);
+        }
+        if !self.uvs1.is_empty() {
+            self.uvs1.resize(n, Vec2::ZERO);
+        }
+        if !self.colors.is_empty() {
+            self.colors.resize(n, Vec4::ONE);
+        }
+    }
+
+    /// Interpolates attribute `a` (empty: `None`) at barycentrics `b` of the
+    /// triangle with vertex indices `t`.
+    #[inline]
+    pub fn lerp<T>(a: &[T], t: [u32; 3], b: Vec3) -> Option<T>
+    where
+        T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+    {
+        let (x, y, z) = (
+            *a.get(t[0] as usize)?,
+            *a.get(t[1] as usize)?,
+            *a.get(t[2] as usize)?,
+        );
+        Some(x * b.x + y * b.y + z * b.z)
+    }
 }
 
 /// Why mesh data was rejected.
@@ -124,6 +177,9 @@ pub struct SurfaceInteraction {
     pub material: u32,
     /// Object id of the triangle (addition to the contract).
     pub object: u32,
+    /// Barycentrics (b0, b1, b2) of `p` on the triangle (for per-vertex
+    /// attributes).
+    pub b: Vec3,
 }
 
 /// Bound on the error of `p = b0·p0 + b1·p1 + b2·p2` (pbrt-v4 eq. 6.39 with
@@ -246,6 +302,20 @@ impl TriangleMesh {
                 len: self.uvs.len(),
                 expected: n,
             });
+        }
+        let a = &self.attributes;
+        for (attribute, len) in [
+            ("tangents", a.tangents.len()),
+            ("uvs1", a.uvs1.len()),
+            ("colors", a.colors.len()),
+        ] {
+            if len != 0 && len != n {
+                return Err(MeshError::AttributeLength {
+                    attribute,
+                    len,
+                    expected: n,
+                });
+            }
         }
         let nt = self.triangles.len();
         for (attribute, len) in [
@@ -406,6 +476,7 @@ impl TriangleMesh {
             .extend(std::iter::repeat_n(material, triangles.len()));
         self.object
             .extend(std::iter::repeat_n(object, triangles.len()));
+        self.attributes.pad_to(self.positions.len());
         Ok(())
     }
 
@@ -522,6 +593,7 @@ impl TriangleMesh {
             prim,
             material: self.material.get(prim as usize).copied().unwrap_or(0),
             object: self.object.get(prim as usize).copied().unwrap_or(0),
+            b,
         }
     }
 }

@@ -62,7 +62,7 @@ fn intersect(scene: &Scene, _params: &PathParams, ray: &Ray) -> Option<lumis_geo
     if _params.trace_twice {
         std::hint::black_box(scene.accel.intersect(std::hint::black_box(ray)));
     }
-    scene.accel.intersect(ray)
+    scene.intersect(ray)
 }
 
 #[inline(always)]
@@ -71,7 +71,7 @@ fn occluded(scene: &Scene, _params: &PathParams, ray: &Ray) -> bool {
     if _params.trace_twice {
         std::hint::black_box(scene.accel.occluded(std::hint::black_box(ray)));
     }
-    scene.accel.occluded(ray)
+    scene.occluded(ray)
 }
 
 impl PathParams {
@@ -205,11 +205,11 @@ pub(crate) fn radiance(
         }
 
         // --- Local shading frame (see the module docs for the rule).
-        let bsdf = scene.bsdf(&si);
+        // The BSDF after textures and the (normal-mapped) shading normal.
+        let (bsdf, mut ns) = scene.shading(&si);
         // `ng_f` is ng flipped exactly like the frame normal, so that the
         // product of a direction's cosines with both is positive exactly when
         // it is on the same side of ng and ns.
-        let mut ns = si.ns;
         if ns.dot(ng) < 0.0 {
             ns = -ns;
         }

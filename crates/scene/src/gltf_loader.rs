@@ -45,6 +45,9 @@ use crate::parts::{
 use crate::texture::{MaterialMaps, TexRef, UvTransform, Wrap};
 use crate::{Camera, LoadOptions, SceneError, Texture};
 
+#[path = "gltf_extras.rs"]
+mod extras;
+
 /// Extensions whose presence in `extensionsRequired` we accept.
 const SUPPORTED_REQUIRED: &[&str] = &[
     "KHR_materials_emissive_strength",
@@ -521,8 +524,8 @@ impl<'a> Loader<'a> {
     }
 
     /// A material's texture reference: the decoded texture, its
-    /// `KHR_texture_transform` (whose `texCoord` overrides the info's) and a
-    /// warning for TEXCOORD sets other than 0 (read as TEXCOORD_0).
+    /// `KHR_texture_transform` (whose `texCoord` overrides the info's) and
+    /// its TEXCOORD set (0 or 1; others are read as 0, with a warning).
     fn tex_ref(
         &mut self,
         info: &gltf::texture::Info,
@@ -530,12 +533,37 @@ impl<'a> Loader<'a> {
         purpose: &str,
         srgb: bool,
     ) -> Option<TexRef> {
-        let (transform, tex_coord) = match info.texture_transform() {
-            Some(t) => (
-                UvTransform::new(t.offset(), t.rotation(), t.scale()),
-                t.tex_coord().unwrap_or(info.tex_coord()),
+        let xf = info
+            .texture_transform()
+            .map(|t| (t.offset(), t.rotation(), t.scale(), t.tex_coord()));
+        self.tex_ref_parts(
+            info.texture(),
+            info.tex_coord(),
+            xf,
+            material,
+            purpose,
+            srgb,
+        )
+    }
+
+    /// [`Self::tex_ref`] from its parts (the normal texture's info type has
+    /// no transform accessor: its JSON is read by the caller).
+    #[allow(clippy::type_complexity)]
+    fn tex_ref_parts(
+        &mut self,
+        texture: gltf::Texture,
+        info_tex_coord: u32,
+        xf: Option<([f32; 2], f32, [f32; 2], Option<u32>)>,
+        material: &str,
+        purpose: &str,
+        srgb: bool,
+    ) -> Option<TexRef> {
+        let (transform, tex_coord) = match xf {
+            Some((offset, rotation, scale, tc)) => (
+                UvTransform::new(offset, rotation, scale),
+                tc.unwrap_or(info_tex_coord),
             ),
-            None => (UvTransform::IDENTITY, info.tex_coord()),
+            None => (UvTransform::IDENTITY, info_tex_coord),
         };
         if !transform.m.iter().flatten().all(|x| x.is_finite()) {
             self.warn(format!(
@@ -543,13 +571,20 @@ impl<'a> Loader<'a> {
             ));
             return None;
         }
-        if tex_coord != 0 {
+        let set = if tex_coord > 1 {
             self.warn(format!(
                 "material '{material}': {purpose} texture uses TEXCOORD_{tex_coord}, read as TEXCOORD_0"
             ));
-        }
-        let texture = self.texture_as(info.texture(), purpose, srgb)?;
-        Some(TexRef { texture, transform })
+            0
+        } else {
+            tex_coord as u8
+        };
+        let texture = self.texture_as(texture, purpose, srgb)?;
+        Some(TexRef {
+            texture,
+            transform,
+            set,
+        })
     }
 
     /// Our material index for a primitive's material (mapped once).
@@ -686,6 +721,7 @@ impl<'a> Loader<'a> {
         {
             maps.metallic_roughness = self.tex_ref(&info, &name, "metallic-roughness", false);
         }
+        self.material_extras(&m, &name, bc[3], &mut maps);
         let ef = m.emissive_factor();
         let strength = sanitize_scalar(
             m.emissive_strength().unwrap_or(1.0),
@@ -830,6 +866,16 @@ impl<'a> Loader<'a> {
                 md.material.push(material);
                 md.object.push(object);
             }
+            self.vertex_extras(
+                &prim,
+                &mesh_name,
+                material,
+                &pos,
+                normals.as_deref(),
+                uvs.as_deref(),
+                &indices,
+                m,
+            )?;
         }
         Ok(())
     }

@@ -53,6 +53,7 @@ mod obj_loader;
 mod parts;
 mod punctual;
 pub mod punctual_light;
+mod shading;
 pub mod texture;
 
 pub use all_lights::{AnyLightSample, LightEntry, LightSelector};
@@ -64,7 +65,8 @@ pub use lumis_lights as lights;
 pub use lumis_lights::{LightOptions, LightSample, LightSampler, ShadingPoint};
 pub use parts::{MAX_COORDINATE, MAX_RADIANCE};
 pub use punctual_light::{PunctualLight, PunctualSample};
-pub use texture::{MaterialMaps, TexRef, Texture, UvTransform, Wrap};
+pub use shading::alpha_hash;
+pub use texture::{AlphaMode, MaterialMaps, TexRef, Texture, UvTransform, Wrap};
 
 /// Options for [`load`].
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -293,33 +295,11 @@ impl Scene {
         &self.materials[(m as usize).min(self.materials.len() - 1)]
     }
 
-    /// The BSDF at a surface point, textures applied: the base colour (the
-    /// material's [`MaterialMaps`] or its legacy base-colour texture), and for
-    /// the metallic-roughness model its metallic (B) and roughness (G).
+    /// The BSDF at a surface point, textures applied (see [`Scene::shading`],
+    /// which also gives the normal-mapped shading normal).
     #[inline]
     pub fn bsdf(&self, si: &SurfaceInteraction) -> Bsdf {
-        let mi = (si.material as usize).min(self.materials.len() - 1);
-        let m = &self.materials[mi];
-        let Some(maps) = self.maps.get(mi) else {
-            return match m
-                .base_color_texture
-                .and_then(|t| self.textures.get(t as usize))
-            {
-                Some(tex) => m.bsdf.with_base_color(tex.sample(si.uv)),
-                None => m.bsdf,
-            };
-        };
-        let mut bsdf = m.bsdf;
-        if let Some(texel) = self.texel(maps.base_color, si.uv) {
-            bsdf = bsdf.with_base_color(texel);
-        }
-        if let Bsdf::MetallicRoughness(p) = &mut bsdf
-            && let Some(mr) = self.texel(maps.metallic_roughness, si.uv)
-        {
-            p.metallic = (p.metallic * mr.z).clamp(0.0, 1.0);
-            p.roughness = (p.roughness * mr.y).clamp(0.0, 1.0);
-        }
-        bsdf
+        self.shading(si).0
     }
 
     /// The texel of a texture reference at `uv` (its transform applied).

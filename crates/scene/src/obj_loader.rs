@@ -308,6 +308,49 @@ fn load_inner(path: &Path, opts: &LoadOptions) -> Result<Parts, SceneError> {
             });
             mat.base_color_texture = *entry;
         }
+        // map_d: a cut-out where its value is below 0.5 (glTF MASK).
+        if let Some(spec) = &m.dissolve_texture {
+            let file = dir.join(texture_file(spec));
+            match crate::parts::read_file(&file)
+                .map_err(|e| e.to_string())
+                .and_then(|b| Texture::decode_linear(file.display().to_string(), &b))
+            {
+                Ok(t) => {
+                    parts.textures.push(t);
+                    let texture = (parts.textures.len() - 1) as u32;
+                    let mi = parts.materials.len();
+                    parts.maps.resize(mi, Default::default());
+                    parts.maps.push(crate::texture::MaterialMaps {
+                        alpha_mode: crate::texture::AlphaMode::Mask(0.5),
+                        opacity: Some(crate::texture::TexRef {
+                            texture,
+                            transform: crate::texture::UvTransform::IDENTITY,
+                            set: 0,
+                        }),
+                        ..Default::default()
+                    });
+                }
+                Err(e) => warnings.push(format!(
+                    "{}: material '{}': map_d {} not used: {e}",
+                    path.display(),
+                    m.name,
+                    file.display()
+                )),
+            }
+        }
+        for (map, statement) in [
+            (&m.specular_texture, "map_Ks"),
+            (&m.shininess_texture, "map_Ns"),
+            (&m.normal_texture, "map_Bump/bump"),
+        ] {
+            if map.is_some() {
+                warnings.push(format!(
+                    "{}: material '{}': {statement} is not modelled and is ignored",
+                    path.display(),
+                    m.name
+                ));
+            }
+        }
         parts.materials.push(mat);
     }
     let mut default_index: Option<u32> = None;

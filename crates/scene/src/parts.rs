@@ -216,6 +216,32 @@ impl Parts {
             }
         }));
         self.mesh.uvs.extend_from_slice(&mesh.uvs);
+        {
+            let (a, b) = (&mut self.mesh.attributes, &mesh.attributes);
+            let (n0, n1) = (vbase as usize, mesh.positions.len());
+            let m3 = Mat3::from_mat4(*m);
+            let sign = if flip { -1.0 } else { 1.0 };
+            if !b.tangents.is_empty() {
+                a.tangents.resize(n0, glam::Vec4::ZERO);
+                a.tangents.extend(b.tangents.iter().map(|t| {
+                    let d = (m3 * t.truncate()).normalize_or_zero();
+                    if d.is_finite() && d != Vec3::ZERO {
+                        d.extend(t.w * sign)
+                    } else {
+                        glam::Vec4::ZERO
+                    }
+                }));
+            }
+            if !b.uvs1.is_empty() {
+                a.uvs1.resize(n0, Vec2::ZERO);
+                a.uvs1.extend_from_slice(&b.uvs1);
+            }
+            if !b.colors.is_empty() {
+                a.colors.resize(n0, glam::Vec4::ONE);
+                a.colors.extend_from_slice(&b.colors);
+            }
+            a.pad_to(n0 + n1);
+        }
         self.mesh.triangles.extend(mesh.triangles.iter().map(|t| {
             let t = [t[0] + vbase, t[1] + vbase, t[2] + vbase];
             if flip { [t[0], t[2], t[1]] } else { t }
@@ -297,6 +323,7 @@ impl Parts {
                 ));
             }
         }
+        self.mesh.attributes.pad_to(n_v);
         if self.mesh.material.len() != n_t {
             return Err(SceneError::invalid(path, "per-triangle materials missing"));
         }
@@ -438,6 +465,7 @@ impl Parts {
             environment: None,
             light_selector: Default::default(),
         };
+        scene.set_alpha_filter();
         scene.set_environment(environment);
         Ok(scene)
     }

@@ -46,6 +46,9 @@ pub struct Texture {
     pub pixels: Vec<Rgb>,
     pub wrap_u: Wrap,
     pub wrap_v: Wrap,
+    /// The image's alpha channel (linear, row-major like `pixels`); empty
+    /// when the image has none or it is all 1.
+    pub alpha: Vec<f32>,
 }
 
 /// `KHR_texture_transform`: uv′ = T(offset) · R(rotation) · S(scale) · uv,
@@ -100,11 +103,25 @@ pub struct TexRef {
     pub texture: u32,
     /// The uv transform.
     pub transform: UvTransform,
+    /// The TEXCOORD set (0 or 1; the transform's `texCoord` wins).
+    pub set: u8,
+}
+
+/// glTF `alphaMode` (OBJ `map_d` is a mask with cutoff 0.5).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha ignored.
+    #[default]
+    Opaque,
+    /// Cut out where alpha < cutoff, for every ray.
+    Mask(f32),
+    /// Present with probability alpha (stochastic transparency).
+    Blend,
 }
 
 /// The textures of one material beyond the legacy base-colour slot of
 /// [`lumis_materials::Material`] (indexed like the scene's materials).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MaterialMaps {
     /// `baseColorTexture` (sRGB), with its transform; replaces
     /// `Material::base_color_texture` when set.
@@ -116,6 +133,33 @@ pub struct MaterialMaps {
     pub emissive: Option<TexRef>,
     /// `emissiveFactor` × `emissiveStrength` (used with `emissive`).
     pub emission_factor: Rgb,
+    /// `normalTexture` (linear, tangent space).
+    pub normal: Option<TexRef>,
+    /// `normalTexture.scale` (x and y of the decoded normal).
+    pub normal_scale: f32,
+    /// How alpha is used.
+    pub alpha_mode: AlphaMode,
+    /// `baseColorFactor`'s alpha.
+    pub alpha_factor: f32,
+    /// The texture whose opacity multiplies `alpha_factor` (glTF: the base
+    /// colour texture's alpha; OBJ: `map_d`).
+    pub opacity: Option<TexRef>,
+}
+
+impl Default for MaterialMaps {
+    fn default() -> Self {
+        Self {
+            base_color: None,
+            metallic_roughness: None,
+            emissive: None,
+            emission_factor: Rgb::ZERO,
+            normal: None,
+            normal_scale: 1.0,
+            alpha_mode: AlphaMode::Opaque,
+            alpha_factor: 1.0,
+            opacity: None,
+        }
+    }
 }
 
 /// The sRGB electro-optical transfer function (IEC 61966-2-1): encoded value
@@ -148,6 +192,7 @@ impl Texture {
             pixels,
             wrap_u: Wrap::Repeat,
             wrap_v: Wrap::Repeat,
+            alpha: Vec::new(),
         })
     }
 
@@ -176,6 +221,42 @@ impl Texture {
     /// ```
     #[inline]
     pub fn sample(&self, uv: Vec2) -> Rgb {
+        self.bilinear(uv, |x, y| self.texel(x, y))
+    }
+
+    /// Bilinear lookup of the alpha channel (1 where the image has none), as
+    /// [`Texture::sample`] does for colour.
+    #[inline]
+    pub fn sample_alpha(&self, uv: Vec2) -> f32 {
+        if self.alpha.len() != self.pixels.len() {
+            return 1.0;
+        }
+        self.bilinear(uv, |x, y| {
+            let xi = self.wrap_u.apply(x, self.width as i64);
+            let yi = self.wrap_v.apply(y, self.height as i64);
+            self.alpha[yi * self.width as usize + xi]
+        })
+    }
+
+    /// The opacity a cut-out reads: the alpha channel where there is one,
+    /// else the red channel (OBJ `map_d` is often a grey image).
+    #[inline]
+    pub fn sample_opacity(&self, uv: Vec2) -> f32 {
+        if self.alpha.len() == self.pixels.len() {
+            self.sample_alpha(uv)
+        } else {
+            self.sample(uv).x
+        }
+    }
+
+    #[inline]
+    fn bilinear<T>(&self, uv: Vec2, texel: impl Fn(i64, i64) -> T) -> T
+    where
+        T: Copy
+            + std::ops::Sub<Output = T>
+            + std::ops::Add<Output = T>
+            + std::ops::Mul<f32, Output = T>,
+    {
         let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
         // Keep the float-to-int conversion in range for absurd coordinates:
         // wrap repeat/mirror coordinates first (period 2 covers both).
@@ -188,10 +269,10 @@ impl Texture {
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let (x0, y0) = (x0 as i64, y0 as i64);
-        let a = self.texel(x0, y0);
-        let b = self.texel(x0 + 1, y0);
-        let c = self.texel(x0, y0 + 1);
-        let d = self.texel(x0 + 1, y0 + 1);
+        let a = texel(x0, y0);
+        let b = texel(x0 + 1, y0);
+        let c = texel(x0, y0 + 1);
+        let d = texel(x0 + 1, y0 + 1);
         let top = a + (b - a) * fx;
         let bottom = c + (d - c) * fx;
         top + (bottom - top) * fy
@@ -269,8 +350,34 @@ impl Texture {
                 })
                 .collect()
         };
-        Texture::new(name.clone(), w, h, pixels)
-            .ok_or_else(|| format!("image '{name}': empty image"))
+        let alpha: Vec<f32> = if img.color().has_alpha() {
+            match &img {
+                image::DynamicImage::ImageRgba8(_) | image::DynamicImage::ImageLumaA8(_) => img
+                    .to_rgba8()
+                    .pixels()
+                    .map(|p| p[3] as f32 / 255.0)
+                    .collect(),
+                _ => img
+                    .to_rgba32f()
+                    .pixels()
+                    .map(|p| {
+                        if p[3].is_finite() {
+                            p[3].clamp(0.0, 1.0)
+                        } else {
+                            1.0
+                        }
+                    })
+                    .collect(),
+            }
+        } else {
+            Vec::new()
+        };
+        let mut t = Texture::new(name.clone(), w, h, pixels)
+            .ok_or_else(|| format!("image '{name}': empty image"))?;
+        if alpha.iter().any(|&a| a < 1.0) {
+            t.alpha = alpha;
+        }
+        Ok(t)
     }
 }
 
