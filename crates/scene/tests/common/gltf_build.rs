@@ -80,6 +80,18 @@ pub fn gltf(
     samplers: &[&str],
     top: &str,
 ) -> String {
+    gltf_nodes(prims, materials, images, samplers, top, &[])
+}
+
+/// [`gltf`] with extra nodes (JSON objects, e.g. a camera node) in the scene.
+pub fn gltf_nodes(
+    prims: &[Prim],
+    materials: &str,
+    images: &[Vec<u8>],
+    samplers: &[&str],
+    top: &str,
+    extra_nodes: &[&str],
+) -> String {
     let mut w = Writer::default();
     let mut meshes = String::new();
     let mut nodes = String::new();
@@ -121,7 +133,11 @@ pub fn gltf(
         .unwrap();
         write!(nodes, r#"{{"name": "n{i}", "mesh": {i}}}"#).unwrap();
     }
-    let node_list: Vec<usize> = (0..prims.len()).collect();
+    for n in extra_nodes {
+        nodes.push(',');
+        nodes.push_str(n);
+    }
+    let node_list: Vec<usize> = (0..prims.len() + extra_nodes.len()).collect();
     let imgs: Vec<String> = images
         .iter()
         .map(|b| format!(r#"{{"uri": "data:image/png;base64,{}"}}"#, base64(b)))
