@@ -13,9 +13,9 @@
 //! by a deterministic midpoint quadrature over the microfacet normals
 //! (see [`albedo_quadrature`]).
 //!
-//! Lookups are **linear in μ** between nodes (constant below the first node)
-//! and linear in r. The hemispherical average E_avg = 2∫₀¹ E(μ) μ dμ of each
-//! column is the exact integral of that piecewise-linear interpolant, so the
+//! Lookups are **linear in √μ** between nodes (constant below the first
+//! node) and linear in r. The hemispherical average E_avg = 2∫₀¹ E(μ) μ dμ of each
+//! column is the exact integral of that piecewise interpolant, so the
 //! layered base of [`crate::gltf_bsdf`], scaled by
 //! (1 − E(μo))(1 − E(μi))/(1 − E_avg), integrates to exactly base·(1 − E(μo))
 //! (to f32 rounding) whatever the table's own quadrature error.
@@ -31,9 +31,9 @@ use glam::Vec3;
 use crate::microfacet;
 
 /// Nodes in μ = cosθo (μ_i = max((i/(N−1))², [`MU_MIN`])).
-pub const N_MU: usize = 32;
+pub const N_MU: usize = 128;
 /// Nodes in r = √α (r_j = j/(N−1), α clamped to [`crate::MIN_ALPHA`]).
-pub const N_R: usize = 32;
+pub const N_R: usize = 64;
 /// The first μ node (the albedo is constant below it).
 pub const MU_MIN: f32 = 1e-4;
 /// Cells (in t and φ) of the quadrature of [`albedo_quadrature`].
@@ -45,7 +45,7 @@ struct Tables {
     /// [j * N_MU + i]: E₁ and E_w at (μ_i, r_j).
     e1: Vec<f32>,
     ew: Vec<f32>,
-    /// Per r_j: E_avg of each table's piecewise-linear column.
+    /// Per r_j: E_avg of each table's interpolated column.
     avg1: [f32; N_R],
     avgw: [f32; N_R],
 }
@@ -67,13 +67,22 @@ pub fn alpha_node(j: usize) -> f32 {
 }
 
 /// (E₁, E_w) at one (μ, α): E = ∫ F(wo·wm) D(wm) G2(wo, wi) / (4 cosθo) dωi
-/// over the upper hemisphere, by a midpoint quadrature in polar coordinates
-/// (θ = π t², φ) about the mirror direction of wo, so that the cells are
-/// finest where the lobe is (dω = sinθ · 2πt dt dφ). f64 throughout.
+/// over the upper hemisphere, written over the microfacet normal
+/// (dωi = 4 (wo·wm) dωm): E = ∫ F D(wm) G2 (wo·wm) / cosθo dωm, wi the
+/// mirror of wo about wm. A midpoint quadrature in polar coordinates about
+/// +z (θm = π/2 · t², φ): the cells are finest where D is, and — unlike a
+/// quadrature over wi, whose lobe a grazing wo compresses by 4 (wo·wm) —
+/// the lobe keeps its width α at every angle. f64 throughout.
 pub fn albedo_quadrature(mu: f32, alpha: f32) -> (f64, f64) {
     let a2 = f64::from(microfacet::clamp_alpha(alpha)).powi(2);
     // Narrow lobes get finer cells in t, grazing ones (cut by the horizon) in φ.
-    let nt = if a2 < 0.01 { 10 * QUAD_T / 3 } else { QUAD_T };
+    let nt = if a2 < 1e-4 {
+        10 * QUAD_T
+    } else if a2 < 0.01 {
+        10 * QUAD_T / 3
+    } else {
+        QUAD_T
+    };
     let np = if mu < 0.35 { 4 * QUAD_PHI } else { QUAD_PHI };
     albedo_quadrature_n(mu, alpha, nt, np)
 }
@@ -81,53 +90,57 @@ pub fn albedo_quadrature(mu: f32, alpha: f32) -> (f64, f64) {
 /// [`albedo_quadrature`] with `nt` × `np` cells.
 pub fn albedo_quadrature_n(mu: f32, alpha: f32, nt: usize, np: usize) -> (f64, f64) {
     use glam::DVec3;
-    use std::f64::consts::{PI, TAU};
+    use std::f64::consts::{FRAC_PI_2, PI, TAU};
     let a2 = f64::from(microfacet::clamp_alpha(alpha)).powi(2);
     let mu = f64::from(mu.max(MU_MIN).min(1.0));
     let wo = DVec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-    // Frame about the mirror direction r = (−wo.x, 0, wo.z).
-    let r = DVec3::new(-wo.x, 0.0, wo.z);
-    let s_axis = DVec3::new(r.z, 0.0, -r.x);
-    let t_axis = DVec3::Y;
     let lambda_root = |c: f64| (a2 + (1.0 - a2) * c * c).max(0.0).sqrt();
     let (mut s1, mut sw) = (0.0f64, 0.0f64);
     let dt = 1.0 / nt as f64;
     let dphi = TAU / np as f64;
     for i in 0..nt {
         let t = (i as f64 + 0.5) * dt;
-        let theta = PI * t * t;
+        let theta = FRAC_PI_2 * t * t;
         let (st, ct) = theta.sin_cos();
-        let jac = st * TAU * t * dt * dphi;
+        // dωm = sinθ dθ dφ, dθ = π t dt.
+        let jac = st * PI * t * dt * dphi;
+        let dd = (a2 - 1.0) * ct * ct + 1.0;
+        let d = a2 / (PI * dd * dd);
         for j in 0..np {
             let phi = (j as f64 + 0.5) * dphi;
-            let wi = s_axis * (st * phi.cos()) + t_axis * (st * phi.sin()) + r * ct;
+            let h = DVec3::new(st * phi.cos(), st * phi.sin(), ct);
+            let c = wo.dot(h);
+            if c <= 0.0 {
+                continue;
+            }
+            let wi = 2.0 * c * h - wo;
             if wi.z <= 0.0 {
                 continue;
             }
-            let h = (wo + wi).normalize();
-            let c2 = h.z * h.z;
-            let dd = (a2 - 1.0) * c2 + 1.0;
-            let d = a2 / (PI * dd * dd);
-            // f·cosθi = D G2/(4 μ) with G2 in the division-free form.
+            // G2 in the division-free height-correlated form.
             let den = mu * lambda_root(wi.z) + wi.z * lambda_root(mu);
-            let fc = d * 2.0 * mu * wi.z / den / (4.0 * mu);
-            let w = fc * jac;
+            let g2 = 2.0 * mu * wi.z / den;
+            let w = d * g2 * c / mu * jac;
             s1 += w;
-            sw += w * (1.0 - wo.dot(h)).clamp(0.0, 1.0).powi(5);
+            sw += w * (1.0 - c).clamp(0.0, 1.0).powi(5);
         }
     }
     (s1, sw)
 }
 
 /// 2∫₀¹ E(μ) μ dμ of the interpolant through (mu, e): constant e₀ on
-/// [0, μ₀], linear between nodes. On [a, b] the linear piece gives
-/// (b − a)/6 · (E_a(2a + b) + E_b(a + 2b)).
+/// [0, μ₀], linear in x = √μ between nodes. On [xa, xb] (μ = x², dμ = 2x dx)
+/// with E = E_a + s (x − xa): 2∫ E x³ dx = E_a (xb⁴ − xa⁴)/2
+/// + 2s ((xb⁵ − xa⁵)/5 − xa (xb⁴ − xa⁴)/4).
 fn column_average(mu: &[f32; N_MU], e: &[f32]) -> f32 {
     let mut s = f64::from(e[0]) * f64::from(mu[0]) * f64::from(mu[0]) / 2.0;
     for i in 0..N_MU - 1 {
-        let (a, b) = (f64::from(mu[i]), f64::from(mu[i + 1]));
+        let (a, b) = (f64::from(mu[i]).sqrt(), f64::from(mu[i + 1]).sqrt());
         let (ea, eb) = (f64::from(e[i]), f64::from(e[i + 1]));
-        s += (b - a) / 6.0 * (ea * (2.0 * a + b) + eb * (a + 2.0 * b));
+        let slope = (eb - ea) / (b - a);
+        let (a4, b4) = (a.powi(4), b.powi(4));
+        s += ea * (b4 - a4) / 2.0
+            + 2.0 * slope * ((b.powi(5) - a.powi(5)) / 5.0 - a * (b4 - a4) / 4.0);
     }
     (2.0 * s) as f32
 }
@@ -164,7 +177,7 @@ fn r_position(alpha: f32) -> (usize, f32) {
     (j, (r - j as f32).clamp(0.0, 1.0))
 }
 
-/// Position of μ between μ nodes: (i, weight of i + 1), linear in μ.
+/// Position of μ between μ nodes: (i, weight of i + 1), linear in √μ.
 #[inline]
 fn mu_position(t: &Tables, mu: f32) -> (usize, f32) {
     let mu = mu.abs().min(1.0);
@@ -179,7 +192,10 @@ fn mu_position(t: &Tables, mu: f32) -> (usize, f32) {
     } else if mu > t.mu[i + 1] && i + 2 < N_MU {
         i += 1;
     }
-    let w = (mu - t.mu[i]) / (t.mu[i + 1] - t.mu[i]);
+    // Linear in √μ: E rises steeply near grazing for smooth layers, where
+    // an interpolant linear in μ would fall below it (and the base above 1 − E).
+    let (xa, xb) = (t.mu[i].sqrt(), t.mu[i + 1].sqrt());
+    let w = (mu.sqrt() - xa) / (xb - xa);
     (i, w.clamp(0.0, 1.0))
 }
 

@@ -6,7 +6,9 @@
 //! * chi-square of `sample` against `pdf` over many (metallic, roughness,
 //!   ior, specular, transmission) settings, and a wrong mixture rejected;
 //! * white furnace: directional albedo ≤ 1 + 1e-3 at every angle and
-//!   roughness; reciprocity of `eval`; sample weight = f·cos/pdf.
+//!   roughness (0 to 1; cosθo down to 3e-4), estimated as the mean sample
+//!   weight minus 4 standard errors; reciprocity of `eval`; sample weight =
+//!   f·cos/pdf.
 //!
 //! Fixed seeds; Šidák-corrected significance (family α = 0.01).
 
@@ -467,35 +469,57 @@ fn wrong_lobe_choice_is_rejected() {
 
 // ---------- energy, reciprocity, consistency ----------
 
-/// ∫ f |cosθi| dω over the sphere by quadrature about the mirror direction.
-fn albedo_quad(b: &Bsdf, wo: Vec3) -> f64 {
-    let axis = Vec3::new(-wo.x, -wo.y, wo.z);
-    integrate_about(
-        axis,
-        |wi| f64::from(b.eval(wo, wi).max_element()) * f64::from(wi.z.abs()),
-        768,
-        256,
-    )
+/// Directional albedo as the mean sample weight (f·|cosθi|/pdf, delta
+/// lobes included) and its standard error: jittered-stratified `u`, random
+/// lobe choice `uc`. Unbiased whatever the lobe's width (the weights are
+/// checked against `eval`/`pdf` elsewhere), where a quadrature cannot
+/// resolve a near-delta lobe at grazing angles.
+fn albedo_sampled(b: &Bsdf, wo: Vec3, rng: &mut Pcg32) -> (f64, f64) {
+    const NU: usize = 128;
+    const REP: usize = 4;
+    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    for _ in 0..REP {
+        for i in 0..NU {
+            for j in 0..NU {
+                let r = rng.next_2d();
+                let u = Vec2::new((i as f32 + r.x) / NU as f32, (j as f32 + r.y) / NU as f32);
+                let w = b
+                    .sample(wo, rng.next_f32(), u)
+                    .map_or(0.0, |s| f64::from(s.weight.max_element()));
+                sum += w;
+                sum2 += w * w;
+            }
+        }
+    }
+    let n = (REP * NU * NU) as f64;
+    let m = sum / n;
+    (m, ((sum2 / n - m * m).max(0.0) / (n - 1.0)).sqrt())
 }
 
 #[test]
 fn white_furnace_at_every_angle_and_roughness() {
     let mut worst = 0.0f64;
-    for &rough in &[0.2f32, 0.35, 0.5, 0.7, 0.85, 1.0] {
+    let mut worst_se = 0.0f64;
+    let mut rng = Pcg32::new(2024, 15);
+    for &rough in &[
+        0.0f32, 0.03, 0.05, 0.1, 0.15, 0.2, 0.35, 0.5, 0.7, 0.85, 1.0,
+    ] {
         for (m, spec, ior) in [(0.0f32, 1.0f32, 1.5f32), (0.0, 1.0, 3.0), (0.5, 1.0, 1.5)] {
             let b = Bsdf::MetallicRoughness(mr(Rgb::ONE, m, rough, ior, spec, 0.0));
-            for &c in &[1.0f32, 0.7, 0.4, 0.2, 0.1, 0.03, 1e-3] {
+            for &c in &[1.0f32, 0.7, 0.4, 0.2, 0.1, 0.03, 5e-3, 1e-3, 3e-4] {
                 let wo = dir(c, 0.5);
-                let e = albedo_quad(&b, wo);
+                let (e, se) = albedo_sampled(&b, wo, &mut rng);
+                worst_se = worst_se.max(se);
+                let e = e - 4.0 * se;
                 worst = worst.max(e);
                 assert!(
                     e <= 1.0 + 1e-3,
-                    "albedo {e} > 1 + 1e-3: roughness {rough} m {m} ior {ior} cosθo {c}"
+                    "albedo {e} (− 4 se) > 1 + 1e-3: roughness {rough} m {m} ior {ior} cosθo {c}"
                 );
             }
         }
     }
-    eprintln!("largest albedo {worst:.5}");
+    eprintln!("largest albedo − 4 se {worst:.5}; largest se {worst_se:.2e}");
 }
 
 #[test]
