@@ -30,7 +30,7 @@ use glam::Vec3;
 
 use crate::microfacet;
 
-/// Nodes in μ = cosθo (μ_i = max((i/(N−1))², [`MU_MIN`])).
+/// Nodes in μ = cosθo (μ_i = [`MU_MIN`] + (1 − [`MU_MIN`])·(i/(N−1))²).
 pub const N_MU: usize = 128;
 /// Nodes in r = √α (r_j = j/(N−1), α clamped to [`crate::MIN_ALPHA`]).
 pub const N_R: usize = 64;
@@ -56,7 +56,8 @@ static TABLES: LazyLock<Tables> = LazyLock::new(Tables::compute);
 #[inline]
 pub fn mu_node(i: usize) -> f32 {
     let x = i as f32 / (N_MU - 1) as f32;
-    (x * x).max(MU_MIN)
+    // Strictly increasing (a node clamped onto MU_MIN would repeat one).
+    MU_MIN + (1.0 - MU_MIN) * x * x
 }
 
 /// α of node `j`.
@@ -137,6 +138,9 @@ fn column_average(mu: &[f32; N_MU], e: &[f32]) -> f32 {
     for i in 0..N_MU - 1 {
         let (a, b) = (f64::from(mu[i]).sqrt(), f64::from(mu[i + 1]).sqrt());
         let (ea, eb) = (f64::from(e[i]), f64::from(e[i + 1]));
+        if !(b > a) {
+            continue;
+        }
         let slope = (eb - ea) / (b - a);
         let (a4, b4) = (a.powi(4), b.powi(4));
         s += ea * (b4 - a4) / 2.0
@@ -184,7 +188,7 @@ fn mu_position(t: &Tables, mu: f32) -> (usize, f32) {
     if !(mu > t.mu[0]) {
         return (0, 0.0);
     }
-    let x = mu.sqrt() * (N_MU - 1) as f32;
+    let x = ((mu - MU_MIN) / (1.0 - MU_MIN)).max(0.0).sqrt() * (N_MU - 1) as f32;
     let mut i = (x as usize).min(N_MU - 2);
     // Guard the float boundary so that μ_i ≤ μ ≤ μ_{i+1}.
     if mu < t.mu[i] && i > 0 {
@@ -196,7 +200,14 @@ fn mu_position(t: &Tables, mu: f32) -> (usize, f32) {
     // an interpolant linear in μ would fall below it (and the base above 1 − E).
     let (xa, xb) = (t.mu[i].sqrt(), t.mu[i + 1].sqrt());
     let w = (mu.sqrt() - xa) / (xb - xa);
-    (i, w.clamp(0.0, 1.0))
+    (
+        i,
+        if w.is_finite() {
+            w.clamp(0.0, 1.0)
+        } else {
+            0.0
+        },
+    )
 }
 
 /// (E₁, E_w) at (μ, α): the interpolated table.

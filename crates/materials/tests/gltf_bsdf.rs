@@ -500,6 +500,7 @@ fn albedo_sampled(b: &Bsdf, wo: Vec3, rng: &mut Pcg32) -> (f64, f64) {
 fn white_furnace_at_every_angle_and_roughness() {
     let mut worst = 0.0f64;
     let mut worst_se = 0.0f64;
+    let mut worst_mean = 0.0f64;
     let mut rng = Pcg32::new(2024, 15);
     for &rough in &[
         0.0f32, 0.03, 0.05, 0.1, 0.15, 0.2, 0.35, 0.5, 0.7, 0.85, 1.0,
@@ -510,6 +511,7 @@ fn white_furnace_at_every_angle_and_roughness() {
                 let wo = dir(c, 0.5);
                 let (e, se) = albedo_sampled(&b, wo, &mut rng);
                 worst_se = worst_se.max(se);
+                worst_mean = worst_mean.max(e);
                 let e = e - 4.0 * se;
                 worst = worst.max(e);
                 assert!(
@@ -519,7 +521,9 @@ fn white_furnace_at_every_angle_and_roughness() {
             }
         }
     }
-    eprintln!("largest albedo − 4 se {worst:.5}; largest se {worst_se:.2e}");
+    eprintln!(
+        "largest albedo − 4 se {worst:.5}; largest se {worst_se:.2e}; largest mean {worst_mean:.5}"
+    );
 }
 
 #[test]
@@ -587,4 +591,33 @@ fn rough_transmission_generalised_reciprocity_and_smooth_limit() {
     assert!(glass.is_delta() && glass.has_transmission());
     let s = glass.sample(dir(0.8, 0.1), 0.99, Vec2::splat(0.5)).unwrap();
     assert!(s.is_delta && s.wi.z < 0.0);
+}
+
+/// The table's hemispherical averages are the integrals 2∫E(μ)μ dμ of its
+/// own interpolant (what makes the layered base integrate to base·(1 − E)):
+/// checked against a fine midpoint rule over the lookups, at every r node
+/// and between nodes. (A repeated μ node once made them NaN.)
+#[test]
+fn albedo_averages_integrate_the_interpolant() {
+    let n = 20000;
+    for j in 0..2 * albedo::N_R {
+        let a = (j as f32 / (2 * albedo::N_R - 2) as f32).powi(2).min(1.0);
+        let (a1, aw) = albedo::average_terms(a);
+        let (mut s1, mut sw) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            let mu = (i as f64 + 0.5) / n as f64;
+            let (e1, ew) = albedo::albedo_terms(mu as f32, a);
+            s1 += 2.0 * f64::from(e1) * mu / n as f64;
+            sw += 2.0 * f64::from(ew) * mu / n as f64;
+        }
+        assert!(a1.is_finite() && aw.is_finite(), "α {a}: {a1} {aw}");
+        assert!(
+            (f64::from(a1) - s1).abs() < 1e-4,
+            "α {a}: E1_avg {a1} vs {s1}"
+        );
+        assert!(
+            (f64::from(aw) - sw).abs() < 1e-4,
+            "α {a}: Ew_avg {aw} vs {sw}"
+        );
+    }
 }
