@@ -15,6 +15,9 @@
 //!    image (block t-test, Šidák-corrected as in `unbiased.rs`), and the same
 //!    test rejects NEE with a deliberately wrong light pdf.
 //!
+//! 3. An emissive texture is radiance per texel for light samples and BSDF
+//!    hits alike (a floor just under one white texel of a black light).
+//!
 //! Every statistic has a fixed seed; the family-wise level is 1e-3.
 
 mod common;
@@ -31,9 +34,9 @@ const ALPHA: f64 = 1e-3;
 const RUNS: u64 = 16;
 const SIZE: u32 = 32;
 const BLOCK: u32 = 8;
-/// Comparisons: 2 alpha scenes × 3 estimators; 3 pairs + 1 rejection, each
-/// over 16 blocks × 3 channels.
-const FAMILY: usize = 2 * 3 + 4 * 16 * 3;
+/// Comparisons: 2 alpha scenes × 3 estimators; 3 pairs on the emissive
+/// texture; 3 pairs + 1 rejection, each over 16 blocks × 3 channels.
+const FAMILY: usize = 2 * 3 + 3 + 4 * 16 * 3;
 
 fn critical_t() -> f64 {
     let per_test = 1.0 - (1.0 - ALPHA).powf(1.0 / FAMILY as f64);
@@ -148,6 +151,57 @@ fn masked_and_blended_planes_pass_the_transparent_fraction() {
             );
             assert!(se < 0.01 * want, "{kind}: too noisy to tell ({se})");
         }
+    }
+}
+
+/// An emissive texture is radiance per texel for light samples and BSDF
+/// hits alike (black texels included): a diffuse floor 0.05 below a light
+/// quad whose texture is white in one texel and black elsewhere, seen just
+/// under the white texel, where nearly the whole hemisphere is that texel.
+/// A light sample that used the texture's mean (0.25) would be 4× too dark.
+#[test]
+fn emissive_texture_is_per_texel_for_every_estimator() {
+    let mats = r#"{"name": "floor", "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0},
+            "extensions": {"KHR_materials_specular": {"specularFactor": 0}}},
+        {"name": "light", "emissiveFactor": [1, 1, 1], "emissiveTexture": {"index": 0},
+            "extensions": {"KHR_materials_specular": {"specularFactor": 0}},
+            "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}}"#;
+    let floor = quad([0.0; 3], [0.0, 0.0, 2.0], [2.0, 0.0, 0.0], 1.0, 0);
+    // uv = ((1 + z)/2, (1 − x)/2): (x, z) = (0.5, 0.5) is texel (1, 0).
+    let light = quad([0.0, 0.05, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], 1.0, 1);
+    let tex = png_rgba(
+        2,
+        2,
+        &[
+            [0, 0, 0, 255],
+            [255, 255, 255, 255],
+            [0, 0, 0, 255],
+            [0, 0, 0, 255],
+        ],
+    );
+    let top = format!(
+        r#""extensionsUsed": ["KHR_materials_specular"], {}"#,
+        cameras(2.0 * 2f32.atan())
+    );
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let cam = camera_node([0.5, 0.025, 0.5], [-h, 0.0, 0.0, h]);
+    let s = load_json(
+        "emtex",
+        &gltf_nodes(&[floor, light], mats, &[tex], &[], &top, &[&cam]),
+    );
+    let crit = critical_t();
+    let m = IntegratorKind::ALL.map(|k| mean_over_runs(&s, k, 4, 2));
+    println!("emissive texture: bsdf/nee/mis {m:?}");
+    // Nearly the whole hemisphere is the white texel: ρ·L·(most of 1).
+    assert!(m[0].0 > 0.4, "{m:?}");
+    for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+        let t = (m[i].0 - m[j].0).abs() / (m[i].1.powi(2) + m[j].1.powi(2)).sqrt();
+        assert!(
+            t < crit,
+            "{} vs {}: {m:?} (|t| = {t:.2} ≥ {crit:.2})",
+            IntegratorKind::ALL[i],
+            IntegratorKind::ALL[j]
+        );
     }
 }
 
