@@ -171,6 +171,8 @@ pub(crate) struct Parts {
     pub mesh: TriangleMesh,
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
+    /// Per material (may be shorter than `materials`: the rest have none).
+    pub maps: Vec<crate::texture::MaterialMaps>,
     pub camera: Option<Camera>,
     pub warnings: Vec<String>,
     pub defaults: RenderDefaults,
@@ -215,6 +217,7 @@ impl Parts {
             mesh,
             materials,
             textures,
+            maps,
             camera,
             warnings,
             defaults: _,
@@ -250,6 +253,32 @@ impl Parts {
             }
         }));
         self.mesh.uvs.extend_from_slice(&mesh.uvs);
+        {
+            let (a, b) = (&mut self.mesh.attributes, &mesh.attributes);
+            let (n0, n1) = (vbase as usize, mesh.positions.len());
+            let m3 = Mat3::from_mat4(*m);
+            let sign = if flip { -1.0 } else { 1.0 };
+            if !b.tangents.is_empty() {
+                a.tangents.resize(n0, glam::Vec4::ZERO);
+                a.tangents.extend(b.tangents.iter().map(|t| {
+                    let d = (m3 * t.truncate()).normalize_or_zero();
+                    if d.is_finite() && d != Vec3::ZERO {
+                        d.extend(t.w * sign)
+                    } else {
+                        glam::Vec4::ZERO
+                    }
+                }));
+            }
+            if !b.uvs1.is_empty() {
+                a.uvs1.resize(n0, Vec2::ZERO);
+                a.uvs1.extend_from_slice(&b.uvs1);
+            }
+            if !b.colors.is_empty() {
+                a.colors.resize(n0, glam::Vec4::ONE);
+                a.colors.extend_from_slice(&b.colors);
+            }
+            a.pad_to(n0 + n1);
+        }
         self.mesh.triangles.extend(mesh.triangles.iter().map(|t| {
             let t = [t[0] + vbase, t[1] + vbase, t[2] + vbase];
             if flip { [t[0], t[2], t[1]] } else { t }
@@ -266,6 +295,22 @@ impl Parts {
             mat
         }));
         self.textures.extend(textures);
+        if !maps.is_empty() {
+            let shift = |r: Option<crate::texture::TexRef>| {
+                r.map(|r| crate::texture::TexRef {
+                    texture: r.texture + tbase,
+                    ..r
+                })
+            };
+            self.maps.resize(mbase as usize, Default::default());
+            self.maps
+                .extend(maps.into_iter().map(|m| crate::texture::MaterialMaps {
+                    base_color: shift(m.base_color),
+                    metallic_roughness: shift(m.metallic_roughness),
+                    emissive: shift(m.emissive),
+                    ..m
+                }));
+        }
         if self.camera.is_none()
             && let Some(c) = camera
         {
@@ -315,6 +360,7 @@ impl Parts {
                 ));
             }
         }
+        self.mesh.attributes.pad_to(n_v);
         if self.mesh.material.len() != n_t {
             return Err(SceneError::invalid(path, "per-triangle materials missing"));
         }
@@ -447,6 +493,7 @@ impl Parts {
             accel,
             materials: self.materials,
             textures: self.textures,
+            maps: self.maps,
             camera,
             lights,
             warnings,
@@ -456,6 +503,7 @@ impl Parts {
             environment: None,
             light_selector: Default::default(),
         };
+        scene.set_alpha_filter();
         scene.set_environment(environment);
         Ok(scene)
     }
