@@ -662,7 +662,13 @@ impl LightBvh {
         let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
         if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
             let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
-            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
+            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light))
+                && crate::angular_size(a.v, p).max(crate::angular_size(b.v, p))
+                    >= crate::MIN_SPHERICAL_ANGULAR_SIZE
+            {
+                // Only where a triangle looks large: far away the bounds are
+                // close to exact and the projected solid angles not worth
+                // their cost.
                 let (el, er) = (a.importance(p, n), b.importance(p, n));
                 if el > 0.0 && er > 0.0 {
                     return (el, er);
