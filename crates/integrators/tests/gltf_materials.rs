@@ -360,7 +360,18 @@ fn every_new_input_bsdf_nee_mis_agree_and_a_wrong_estimate_is_rejected() {
 /// metal wall whose top rises beside and above a two-sided emitter quad
 /// (points that see the emitter's back) makes bsdf and nee disagree
 /// (max |t| ≈ 61 at 32 spp with only the wall and the light; the same with
-/// the seed's area sampling and power selection). Ignored until fixed.
+/// the seed's area sampling and power selection). Ignored.
+///
+/// Diagnosis (lead, after the merge): not a bias but the block t-test's blind
+/// spot. In the worst block BSDF sampling scored exactly 0 in all 16 × 32
+/// samples per pixel, and NEE a mean of 1.9e-5 with a standard error of
+/// 1e-7: the light's top is seen edge-on from the wall above it, which BSDF
+/// sampling almost never reaches, so its runs have no spread and the t
+/// statistic divides NEE's own tiny error into its tiny mean. The
+/// contribution is 2e-5 of the brightest block's. NEE and MIS agree there
+/// (|t| 1.7). A test of this configuration needs a floor under the zero-
+/// variance side (as `cargo xtask render` floors by the reference's
+/// variance), not more samples.
 #[test]
 #[ignore]
 fn emitter_back_beside_metal() {
@@ -372,3 +383,4 @@ fn emitter_back_beside_metal() {
         "estimators disagree: {ts:?} (critical {crit:.2})"
     );
 }
+
