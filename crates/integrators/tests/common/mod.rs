@@ -361,6 +361,12 @@ pub fn load_generated(name: &str) -> Option<Scene> {
 
 /// Mean of the pixels' channel averages and the standard error of that mean
 /// (pixels as independent samples: each is its own estimate).
+///
+/// The standard error is floored at 1e-5 of the mean: an estimator can be
+/// exact per sample (NEE with cosine sampling of a lamp filling the sky of a
+/// diffuse floor: every sample is ρ·L·F), and then the f32 rounding of the
+/// film, not noise, is the only difference from an f64 expected value. A 2 %
+/// bias is still 2000 floored standard errors.
 pub fn mean_se(image: &Image) -> (f64, f64) {
     let v: Vec<f64> = image
         .pixels
@@ -370,7 +376,7 @@ pub fn mean_se(image: &Image) -> (f64, f64) {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
+    (m, (var / n).sqrt().max(1e-5 * m.abs()))
 }
 
 /// Point form factor from a differential area to a parallel rectangle
