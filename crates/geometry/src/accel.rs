@@ -61,10 +61,11 @@ impl LeafTri {
 struct PreparedRay {
     /// Node-test constants: the reciprocal direction with each |component|
     /// clamped to ≥ 1e-18 (as Embree does) so slab distances stay finite, its
-    /// signs picking the near planes, and the slab offsets `o/d ± S` where
+    /// signs picking the near planes, the origin, and the slack
     /// `S = γ(8)·|1/d|·(2·extent + 2·|bounds| + |o|)` (per axis, scene-wide
-    /// `extent` and largest `|coordinate|`) bounds the rounding error of
-    /// every slab distance `(b − o)/d` of every node.
+    /// `extent` and largest `|coordinate|`), which bounds the rounding error
+    /// of every slab distance `fl(q·(2^e/d) + fl(fl(p − o)/d) ± S)` of every
+    /// node (at most γ(3)·|1/d|·(|p| + |b| + 2|o|) plus the reciprocal's).
     node: NodeRay,
     t_max: f32,
     /// Origin coordinates splatted over the three vertex lanes.
@@ -101,16 +102,13 @@ impl PreparedRay {
         let inv_dir = Vec3A::ONE / clamped.copysign(dir);
         let o = Vec3A::from(ray.origin);
         let dz = dir[kz];
-        let o_inv = o * inv_dir;
         let slack = NODE_SLACK * inv_dir.abs() * (scene_slack + o.abs());
-        let lo = o_inv + slack;
-        let hi = o_inv - slack;
         let neg = [inv_dir.x < 0.0, inv_dir.y < 0.0, inv_dir.z < 0.0];
         Some(Self {
             node: NodeRay {
                 inv_dir: inv_dir.to_array(),
-                slab_lo: lo.to_array(),
-                slab_hi: hi.to_array(),
+                origin: o.to_array(),
+                slack: slack.to_array(),
                 near: [
                     neg[0] as usize * 3,
                     1 + neg[1] as usize * 3,
@@ -260,7 +258,8 @@ pub struct Accel {
     build_time: Duration,
 }
 
-/// Traversal stack entry: the entry distance of a child and `node << 3 | slot`.
+/// Traversal stack entry: the entry distance of a child and its reference
+/// (`Node8::child`, decoded by [`wide::decode`]).
 type Entry = (f32, u32);
 
 /// Capacity of the on-stack traversal stack. obvhs's CWBVH is at most 32
@@ -400,7 +399,7 @@ impl Accel {
         let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
         drop(bvh2);
         let nodes = wide::from_cwbvh(&bvh);
-        let mut leaf = Vec::with_capacity(bvh.primitive_indices.len());
+        let mut leaf = crate::huge::vec_with_capacity(bvh.primitive_indices.len());
         let mut prims = Vec::with_capacity(bvh.primitive_indices.len());
         for &i in &bvh.primitive_indices {
             let prim = ids[i as usize];
@@ -689,7 +688,7 @@ impl Accel {
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let e = (tmin[i], ((node as u32) << 3) | i as u32);
+                let e = (tmin[i], n.child[i]);
                 let mut j = k;
                 while j > 0 && hits[j - 1].0 < e.0 {
                     hits[j] = hits[j - 1];
@@ -709,15 +708,14 @@ impl Accel {
                 if t > t_best {
                     continue;
                 }
-                let (nd, slot) = ((e >> 3) as usize, (e & 7) as usize);
-                let parent = &nodes[nd];
-                let child = parent.child[slot] as usize;
-                let count = parent.count[slot] as usize;
-                if count == 0 {
-                    node = child;
-                    continue 'traverse;
-                }
-                for slot in child..child + count {
+                let (first, count) = match wide::decode(e) {
+                    Ok(child) => {
+                        node = child;
+                        continue 'traverse;
+                    }
+                    Err(leaf) => leaf,
+                };
+                for slot in first..first + count {
                     if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best)
                         && t < t_best
                         && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
@@ -750,23 +748,22 @@ impl Accel {
             let n = &nodes[node];
             let (mut mask, _) = Self::node_test::<ISA>(n, &r.node, r.t_max);
             while mask != 0 {
-                let i = mask.trailing_zeros();
+                let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                stack.push((0.0, ((node as u32) << 3) | i));
+                stack.push((0.0, n.child[i]));
             }
             loop {
                 let Some((_, e)) = stack.pop() else {
                     break 'traverse;
                 };
-                let (nd, slot) = ((e >> 3) as usize, (e & 7) as usize);
-                let parent = &nodes[nd];
-                let child = parent.child[slot] as usize;
-                let count = parent.count[slot] as usize;
-                if count == 0 {
-                    node = child;
-                    continue 'traverse;
-                }
-                for slot in child..child + count {
+                let (first, count) = match wide::decode(e) {
+                    Ok(child) => {
+                        node = child;
+                        continue 'traverse;
+                    }
+                    Err(leaf) => leaf,
+                };
+                for slot in first..first + count {
                     if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max)
                         && t < r.t_max
                         && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))

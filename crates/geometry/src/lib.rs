@@ -18,6 +18,7 @@
 //! ```
 
 pub mod accel;
+mod huge;
 pub mod mesh;
 pub mod ray;
 pub mod spawn;

@@ -1,99 +1,112 @@
-//! The traversal layout: an 8-wide BVH with structure-of-arrays child boxes
-//! in plain `f32`, converted from the CWBVH obvhs builds (obvhs stays the
+//! The traversal layout: an 8-wide BVH whose nodes keep the child boxes of
+//! the CWBVH obvhs builds quantised to 8 bits per plane (Ylitie et al. 2017),
+//! structure-of-arrays, plus direct child references (obvhs stays the
 //! builder; the layout and the traversal are ours).
 //!
-//! One [`Node8`] holds the boxes of its (up to) eight children as six arrays
-//! of eight floats (`min x, min y, min z, max x, max y, max z`), so a single
-//! ray is tested against all eight boxes with one 8-lane slab test: one AVX2
-//! instruction per step on x86-64 CPUs that have it ([`Isa::Avx2`],
-//! [`Isa::Avx512`], chosen at run time with `is_x86_feature_detected!`), eight
-//! plain lanes elsewhere ([`Isa::Portable`]: SSE2 on x86-64 through the
-//! compiler's vectoriser, scalar or NEON on aarch64). Empty child slots hold
-//! the inverted box `[+∞, −∞]`, which no ray enters.
+//! One [`Node8`] (96 bytes, two cache lines) holds the boxes of its (up to)
+//! eight children as six arrays of eight bytes (`min x, min y, min z, max x,
+//! max y, max z`); child `i`'s plane on axis `a` is `p[a] + 2^e[a] · q` with
+//! the node's origin `p` and power-of-two scale `2^e`. A ray is tested against
+//! all eight boxes with one 8-lane slab test, the ray transformed into the
+//! node's frame (`t = q · (2^e/d) + (p − o)/d`, one fused multiply-add per
+//! plane): AVX2 on x86-64 CPUs that have it ([`Isa::Avx2`], [`Isa::Avx512`],
+//! chosen at run time with `is_x86_feature_detected!`), eight plain lanes
+//! elsewhere ([`Isa::Portable`]: SSE2 on x86-64 through the compiler's
+//! vectoriser, scalar or NEON on aarch64). Empty child slots are masked out.
+//!
+//! An earlier layout kept the same (quantised) boxes decoded to `f32`: 256
+//! bytes a node, four cache lines. Incoherent rays on a 1 M-triangle mesh miss
+//! the caches at nearly every node, so the bytes per node set their speed;
+//! decoding eight bytes per plane in registers costs far less than the
+//! misses it saves.
 //!
 //! The slab test is conservative: every slab distance is widened by a bound on
 //! its rounding error (Ize 2013, "Robust BVH Ray Traversal"; the bound is the
-//! one of [`crate::accel`]'s per-ray constants), so a ray grazing a box that
-//! holds the triangle it hits is never culled.
+//! one of [`crate::accel`]'s per-ray constants, which also covers the rounding
+//! of `(p − o)/d` and of the multiply-add), so a ray grazing a box that holds
+//! the triangle it hits is never culled.
 
-use crate::spawn::{next_float_down, next_float_up};
 use obvhs::cwbvh::CwBvh;
 
 /// Lanes of a node.
 pub(crate) const WIDTH: usize = 8;
 
-/// An 8-wide BVH node: SoA child boxes and child references.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
-pub(crate) struct Node8 {
-    /// `bounds[k][i]`: for `k` = 0, 1, 2 the minimum x, y, z of child `i`,
-    /// for `k` = 3, 4, 5 its maximum x, y, z.
-    pub bounds: [[f32; WIDTH]; 6],
-    /// Inner child: its node index. Leaf child: its first primitive slot.
-    pub child: [u32; WIDTH],
-    /// 0 for an inner child (or an empty slot), else the number of primitive
-    /// slots of the leaf (1..=3).
-    pub count: [u8; WIDTH],
-}
+/// Child reference flag: the child is a leaf.
+pub(crate) const LEAF: u32 = 1 << 31;
+/// Leaf references: number of primitive slots (1..=3) in bits 29..30, first
+/// slot in bits 0..28.
+pub(crate) const LEAF_COUNT_SHIFT: u32 = 29;
+/// Largest first slot a leaf reference can hold.
+pub(crate) const MAX_SLOT: u32 = (1 << LEAF_COUNT_SHIFT) - 1;
 
-impl Default for Node8 {
-    fn default() -> Self {
-        Self {
-            bounds: [
-                [f32::INFINITY; WIDTH],
-                [f32::INFINITY; WIDTH],
-                [f32::INFINITY; WIDTH],
-                [f32::NEG_INFINITY; WIDTH],
-                [f32::NEG_INFINITY; WIDTH],
-                [f32::NEG_INFINITY; WIDTH],
-            ],
-            child: [0; WIDTH],
-            count: [0; WIDTH],
-        }
+/// Decodes a child reference: `Ok(node)` or `Err((first slot, count))`.
+#[inline(always)]
+pub(crate) fn decode(child: u32) -> Result<usize, (usize, usize)> {
+    if child & LEAF == 0 {
+        Ok(child as usize)
+    } else {
+        Err((
+            (child & MAX_SLOT) as usize,
+            ((child >> LEAF_COUNT_SHIFT) & 3) as usize,
+        ))
     }
 }
 
-/// Rounds an f64 down / up to the nearest f32 (so a box converted from f64
-/// only grows).
-#[inline]
-fn f32_down(x: f64) -> f32 {
-    let f = x as f32;
-    if f as f64 > x { next_float_down(f) } else { f }
-}
-
-#[inline]
-fn f32_up(x: f64) -> f32 {
-    let f = x as f32;
-    if (f as f64) < x { next_float_up(f) } else { f }
+/// An 8-wide BVH node: quantised SoA child boxes and child references.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub(crate) struct Node8 {
+    /// Origin of the quantisation grid (the node box's minimum corner).
+    pub p: [f32; 3],
+    /// Biased `f32` exponents of the grid step per axis: the step is
+    /// `f32::from_bits(e << 23)`, a power of two.
+    pub e: [u8; 3],
+    /// Bit `i` set: slot `i` holds a child.
+    pub valid: u8,
+    /// Inner child: its node index. Leaf child: [`LEAF`], its slot count and
+    /// first slot (see [`decode`]).
+    pub child: [u32; WIDTH],
+    /// `q[k][i]`: for `k` = 0, 1, 2 the quantised minimum x, y, z of child
+    /// `i`, for `k` = 3, 4, 5 its maximum x, y, z (rounded outwards by obvhs).
+    pub q: [[u8; WIDTH]; 6],
 }
 
 /// Converts a CWBVH into [`Node8`]s, node for node (same indices, node 0 is
-/// the root). The quantised child planes `p + e·q` are evaluated exactly in
-/// f64 and rounded outwards, so every box contains the quantised one.
+/// the root), keeping its quantised boxes bit for bit.
+///
+/// # Panics
+/// If a leaf's first slot does not fit in [`MAX_SLOT`] (over 5·10⁸
+/// primitive slots).
 pub(crate) fn from_cwbvh(bvh: &CwBvh) -> Vec<Node8> {
-    let mut out = Vec::with_capacity(bvh.nodes.len());
+    let mut out = crate::huge::vec_with_capacity(bvh.nodes.len());
     for n in &bvh.nodes {
-        let mut w = Node8::default();
-        let e = n.compute_extent();
-        let p = [n.p.x as f64, n.p.y as f64, n.p.z as f64];
-        let e = [e.x as f64, e.y as f64, e.z as f64];
+        let mut w = Node8 {
+            p: n.p.to_array(),
+            e: n.e,
+            q: [
+                n.child_min_x,
+                n.child_min_y,
+                n.child_min_z,
+                n.child_max_x,
+                n.child_max_y,
+                n.child_max_z,
+            ],
+            ..Default::default()
+        };
         for i in 0..WIDTH {
             if n.is_child_empty(i) {
+                w.q[0][i] = 0;
+                w.q[3][i] = 0;
                 continue;
             }
-            let qlo = [n.child_min_x[i], n.child_min_y[i], n.child_min_z[i]];
-            let qhi = [n.child_max_x[i], n.child_max_y[i], n.child_max_z[i]];
-            for a in 0..3 {
-                w.bounds[a][i] = f32_down(p[a] + e[a] * qlo[a] as f64);
-                w.bounds[a + 3][i] = f32_up(p[a] + e[a] * qhi[a] as f64);
-            }
-            if n.is_leaf(i) {
+            w.valid |= 1 << i;
+            w.child[i] = if n.is_leaf(i) {
                 let (start, count) = n.child_primitives(i);
-                w.child[i] = start;
-                w.count[i] = count as u8;
+                assert!(start <= MAX_SLOT, "too many BVH primitive slots");
+                LEAF | (count << LEAF_COUNT_SHIFT) | start
             } else {
-                w.child[i] = n.child_node_index(i);
-            }
+                n.child_node_index(i)
+            };
         }
         out.push(w);
     }
@@ -159,30 +172,47 @@ impl Isa {
 pub(crate) struct NodeRay {
     /// Clamped reciprocal direction (finite, non-zero).
     pub inv_dir: [f32; 3],
-    /// `o/d + S` and `o/d − S` per axis (see `PreparedRay`).
-    pub slab_lo: [f32; 3],
-    pub slab_hi: [f32; 3],
-    /// Row of `Node8::bounds` holding the near / far plane of each axis.
+    /// The origin.
+    pub origin: [f32; 3],
+    /// Per axis, the bound `S` on the rounding error of a slab distance (see
+    /// `PreparedRay`): near distances are lowered by it, far ones raised.
+    pub slack: [f32; 3],
+    /// Row of `Node8::q` holding the near / far plane of each axis.
     pub near: [usize; 3],
     pub far: [usize; 3],
 }
 
+/// The node's per-axis transform of the ray: `t = q·scale + offset`.
+#[inline(always)]
+fn frame(node: &Node8, r: &NodeRay) -> ([f32; 3], [f32; 3]) {
+    let mut scale = [0.0f32; 3];
+    let mut offset = [0.0f32; 3];
+    for a in 0..3 {
+        scale[a] = f32::from_bits((node.e[a] as u32) << 23) * r.inv_dir[a];
+        offset[a] = (node.p[a] - r.origin[a]) * r.inv_dir[a];
+    }
+    (scale, offset)
+}
+
 /// Ray against the eight child boxes of `node`: bit `i` of the mask is set
-/// when child `i`'s slab interval `[max(t_near, 0), min(t_far, t_max)]` is not
-/// empty; `tmin[i]` is its (conservatively low) entry distance.
+/// when child `i` exists and its slab interval `[max(t_near, 0), min(t_far,
+/// t_max)]` is not empty; `tmin[i]` is its (conservatively low) entry
+/// distance.
 ///
-/// `t_near = b_near·(1/d) − (o/d + S)` and `t_far = b_far·(1/d) − (o/d − S)`,
-/// evaluated as `a·b + c` in two roundings.
+/// `t_near = q_near·scale + (offset − S)` and `t_far = q_far·scale +
+/// (offset + S)`, evaluated as `a·b + c` in two roundings.
 #[inline(always)]
 pub(crate) fn test_portable(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32; WIDTH]) {
+    let (scale, offset) = frame(node, r);
     let mut tmin = [0.0f32; WIDTH];
     let mut tmax = [t_max; WIDTH];
     for a in 0..3 {
-        let near = &node.bounds[r.near[a]];
-        let far = &node.bounds[r.far[a]];
+        let near = &node.q[r.near[a]];
+        let far = &node.q[r.far[a]];
+        let (lo, hi) = (offset[a] - r.slack[a], offset[a] + r.slack[a]);
         for i in 0..WIDTH {
-            let tn = near[i] * r.inv_dir[a] - r.slab_lo[a];
-            let tf = far[i] * r.inv_dir[a] - r.slab_hi[a];
+            let tn = near[i] as f32 * scale[a] + lo;
+            let tf = far[i] as f32 * scale[a] + hi;
             tmin[i] = if tn > tmin[i] { tn } else { tmin[i] };
             tmax[i] = if tf < tmax[i] { tf } else { tmax[i] };
         }
@@ -191,10 +221,10 @@ pub(crate) fn test_portable(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32
     for i in 0..WIDTH {
         mask |= ((tmin[i] <= tmax[i]) as u32) << i;
     }
-    (mask, tmin)
+    (mask & node.valid as u32, tmin)
 }
 
-/// [`test_portable`] in AVX2 + FMA (`t = b·(1/d) − c` in one rounding).
+/// [`test_portable`] in AVX2 + FMA (`t = q·scale + c` in one rounding).
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
@@ -203,25 +233,29 @@ pub(crate) fn test_portable(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32
 #[inline]
 pub(crate) unsafe fn test_avx2(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32; WIDTH]) {
     use std::arch::x86_64::*;
-    let b = &node.bounds;
+    let (scale, offset) = frame(node, r);
     let mut tmin = _mm256_setzero_ps();
     let mut tmax = _mm256_set1_ps(t_max);
+    #[inline(always)]
+    fn load_q(row: &[u8; WIDTH]) -> __m256 {
+        // SAFETY: the row is 8 bytes; `_mm_loadl_epi64` reads exactly 8,
+        // unaligned. Only called from `avx2` code.
+        unsafe {
+            let b = _mm_loadl_epi64(row.as_ptr() as *const __m128i);
+            _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
+        }
+    }
     for a in 0..3 {
-        // SAFETY: the rows are 8 contiguous f32 (unaligned loads).
-        let (near, far) = unsafe {
-            (
-                _mm256_loadu_ps(b[r.near[a]].as_ptr()),
-                _mm256_loadu_ps(b[r.far[a]].as_ptr()),
-            )
-        };
-        let inv = _mm256_set1_ps(r.inv_dir[a]);
-        let tn = _mm256_fmsub_ps(near, inv, _mm256_set1_ps(r.slab_lo[a]));
-        let tf = _mm256_fmsub_ps(far, inv, _mm256_set1_ps(r.slab_hi[a]));
+        let near = load_q(&node.q[r.near[a]]);
+        let far = load_q(&node.q[r.far[a]]);
+        let s = _mm256_set1_ps(scale[a]);
+        let tn = _mm256_fmadd_ps(near, s, _mm256_set1_ps(offset[a] - r.slack[a]));
+        let tf = _mm256_fmadd_ps(far, s, _mm256_set1_ps(offset[a] + r.slack[a]));
         tmin = _mm256_max_ps(tmin, tn);
         tmax = _mm256_min_ps(tmax, tf);
     }
     let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax);
-    let mask = _mm256_movemask_ps(hit) as u32;
+    let mask = _mm256_movemask_ps(hit) as u32 & node.valid as u32;
     let mut out = [0.0f32; WIDTH];
     // SAFETY: `out` holds 8 f32.
     unsafe { _mm256_storeu_ps(out.as_mut_ptr(), tmin) };
