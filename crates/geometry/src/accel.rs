@@ -8,7 +8,7 @@ use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::spawn::gamma;
 use crate::wide::{self, Isa, Node8, NodeRay};
-use glam::{Vec3, Vec3A, Vec3Swizzles};
+use glam::{Vec3, Vec3A, Vec3Swizzles, Vec4};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
@@ -38,22 +38,30 @@ pub struct Hit {
 /// Triangle vertices laid out for the leaf test in BVH primitive order:
 /// structure-of-arrays per triangle, `x = (p0.x, p1.x, p2.x)` etc., so that the
 /// three vertices are sheared at once in SIMD lanes and a leaf reads 48
-/// contiguous bytes per triangle.
+/// contiguous bytes per triangle. The fourth lane of `x` holds the bits of
+/// the triangle's index in the mesh: the hit's index comes with the data just
+/// read (a separate slot → index array cost a cache miss per ray).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
 pub(crate) struct LeafTri {
-    x: Vec3A,
+    x: Vec4,
     y: Vec3A,
     z: Vec3A,
 }
 
 impl LeafTri {
-    fn new(v: [Vec3; 3]) -> Self {
+    fn new(v: [Vec3; 3], prim: u32) -> Self {
         Self {
-            x: Vec3A::new(v[0].x, v[1].x, v[2].x),
+            x: Vec4::new(v[0].x, v[1].x, v[2].x, f32::from_bits(prim)),
             y: Vec3A::new(v[0].y, v[1].y, v[2].y),
             z: Vec3A::new(v[0].z, v[1].z, v[2].z),
         }
+    }
+
+    /// The triangle's index in the mesh.
+    #[inline(always)]
+    fn prim(&self) -> u32 {
+        self.x.w.to_bits()
     }
 }
 
@@ -151,7 +159,7 @@ fn intersect_tri<const KZ: usize>(
     r: &PreparedRay,
     t_max: f32,
 ) -> Option<(f32, f32, f32)> {
-    let dx = tri.x - r.ox;
+    let dx = Vec3A::from_vec4(tri.x) - r.ox;
     let dy = tri.y - r.oy;
     let dz = tri.z - r.oz;
     // Permute (kx, ky, kz) = (kz+1, kz+2, kz) mod 3; resolved at compile time.
@@ -242,8 +250,6 @@ pub struct Accel {
     nodes: Vec<Node8>,
     /// Leaf triangle data, indexed by BVH primitive slot.
     tris: Vec<LeafTri>,
-    /// Slot → triangle index in the mesh.
-    prims: Vec<u32>,
     /// Per mesh triangle: its unit geometric normal, exactly as
     /// `TriangleMesh::interaction` computes it (`+Z` for triangles that are
     /// not in the BVH and so are never hit).
@@ -400,11 +406,9 @@ impl Accel {
         drop(bvh2);
         let nodes = wide::from_cwbvh(&bvh);
         let mut leaf = crate::huge::vec_with_capacity(bvh.primitive_indices.len());
-        let mut prims = Vec::with_capacity(bvh.primitive_indices.len());
         for &i in &bvh.primitive_indices {
             let prim = ids[i as usize];
-            leaf.push(LeafTri::new(mesh.vertices(prim)));
-            prims.push(prim);
+            leaf.push(LeafTri::new(mesh.vertices(prim), prim));
         }
         drop(bvh);
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
@@ -412,7 +416,6 @@ impl Accel {
             nodes,
             scene_slack,
             tris: leaf,
-            prims,
             prim_ng,
             filter_bits: Vec::new(),
             isa,
@@ -466,7 +469,7 @@ impl Accel {
     /// Number of BVH primitive slots (≥ number of valid triangles when obvhs
     /// splits large triangles over several leaves).
     pub fn num_slots(&self) -> usize {
-        self.prims.len()
+        self.tris.len()
     }
 
     /// The unit geometric normal of mesh triangle `prim` (the same bits as
@@ -486,7 +489,6 @@ impl Accel {
     pub fn memory_bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<Node8>()
             + self.tris.capacity() * std::mem::size_of::<LeafTri>()
-            + self.prims.capacity() * 4
             + self.prim_ng.capacity() * std::mem::size_of::<Vec3>()
             + self.filter_bits.capacity() * 8
     }
@@ -689,6 +691,7 @@ impl Accel {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 let e = (tmin[i], n.child[i]);
+                self.prefetch(e.1);
                 let mut j = k;
                 while j > 0 && hits[j - 1].0 < e.0 {
                     hits[j] = hits[j - 1];
@@ -728,7 +731,7 @@ impl Accel {
         }
         best.map(|(slot, b1, b2)| Hit {
             t: t_best,
-            prim: self.prims[slot],
+            prim: self.tris[slot].prim(),
             b1,
             b2,
         })
@@ -750,6 +753,7 @@ impl Accel {
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
+                self.prefetch(n.child[i]);
                 stack.push((0.0, n.child[i]));
             }
             loop {
@@ -776,6 +780,39 @@ impl Accel {
         false
     }
 
+    /// Asks for the data of child reference `child` (a node's two cache
+    /// lines, or a leaf's triangles) to be brought into the cache: children
+    /// are tested as soon as their parent is, and fetching all of them at
+    /// once overlaps their misses.
+    #[inline(always)]
+    fn prefetch(&self, child: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let (ptr, bytes) = match wide::decode(child) {
+                Ok(node) => (
+                    self.nodes.as_ptr().wrapping_add(node) as *const i8,
+                    std::mem::size_of::<Node8>(),
+                ),
+                Err((first, count)) => (
+                    self.tris.as_ptr().wrapping_add(first) as *const i8,
+                    count * std::mem::size_of::<LeafTri>(),
+                ),
+            };
+            let mut off = 0;
+            while off < bytes {
+                // SAFETY: a prefetch never faults, whatever the address.
+                #[allow(unused_unsafe)]
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(off))
+                };
+                off += 64;
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = child;
+    }
+
     /// The filter's verdict on a leaf hit (true for unmarked triangles).
     #[inline(always)]
     fn accept_slot(
@@ -786,7 +823,7 @@ impl Accel {
         b2: f32,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
-        let prim = self.prims[slot];
+        let prim = self.tris[slot].prim();
         !self.needs_filter(prim) || filter(Hit { t, prim, b1, b2 })
     }
 }
