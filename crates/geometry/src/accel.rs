@@ -250,10 +250,6 @@ pub struct Accel {
     nodes: Vec<Node8>,
     /// Leaf triangle data, indexed by BVH primitive slot.
     tris: Vec<LeafTri>,
-    /// Per mesh triangle: its unit geometric normal, exactly as
-    /// `TriangleMesh::interaction` computes it (`+Z` for triangles that are
-    /// not in the BVH and so are never hit).
-    prim_ng: Vec<Vec3>,
     /// `2·extent + 2·max|coordinate|` of the scene bounds, per axis (for the
     /// node-test error bound).
     scene_slack: Vec3A,
@@ -356,16 +352,9 @@ impl Accel {
             hi = hi.max(thi);
             aabbs.push(Aabb::new(tlo, thi));
         }
-        let prim_ng = (0..mesh.len() as u32)
-            .map(|prim| {
-                mesh.try_vertices(prim)
-                    .map_or(Vec3::Z, crate::mesh::geometric_normal)
-            })
-            .collect();
         if ids.is_empty() {
             return Accel {
                 isa,
-                prim_ng,
                 build_time: start.elapsed(),
                 ..Default::default()
             };
@@ -416,7 +405,6 @@ impl Accel {
             nodes,
             scene_slack,
             tris: leaf,
-            prim_ng,
             filter_bits: Vec::new(),
             isa,
             build_time: start.elapsed(),
@@ -472,14 +460,6 @@ impl Accel {
         self.tris.len()
     }
 
-    /// The unit geometric normal of mesh triangle `prim` (the same bits as
-    /// [`TriangleMesh::interaction`] computes), or `None` out of range. Pass
-    /// it to [`TriangleMesh::interaction_with_ng`].
-    #[inline]
-    pub fn geometric_normal(&self, prim: u32) -> Option<Vec3> {
-        self.prim_ng.get(prim as usize).copied()
-    }
-
     /// Number of 8-wide BVH nodes.
     pub fn num_nodes(&self) -> usize {
         self.nodes.len()
@@ -489,7 +469,6 @@ impl Accel {
     pub fn memory_bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<Node8>()
             + self.tris.capacity() * std::mem::size_of::<LeafTri>()
-            + self.prim_ng.capacity() * std::mem::size_of::<Vec3>()
             + self.filter_bits.capacity() * 8
     }
 

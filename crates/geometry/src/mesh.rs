@@ -464,9 +464,10 @@ impl TriangleMesh {
     }
 
     /// [`Self::interaction`] with the unit geometric normal of `hit.prim`
-    /// already known (e.g. [`crate::Accel::geometric_normal`], which caches
-    /// exactly the value computed here), saving a cross product, a square
-    /// root and a division per hit. `ng = None` computes it.
+    /// already known (it must be exactly the value computed here), saving a
+    /// cross product, a square root and a division per hit. `ng = None`
+    /// computes it. (The BVH no longer caches normals: reading a cached one
+    /// cost a cache miss per hit, and 12 bytes per triangle.)
     pub fn interaction_with_ng(&self, hit: &Hit, ng: Option<Vec3>) -> SurfaceInteraction {
         let b1 = hit.b1.clamp(0.0, 1.0);
         let b2 = hit.b2.clamp(0.0, 1.0);

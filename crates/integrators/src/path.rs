@@ -160,10 +160,8 @@ pub(crate) fn radiance(
             l += beta * escaped_radiance(scene, kind, &ray, prev_delta, prev_pdf);
             break;
         };
-        // Same as `scene.mesh.interaction(&ray, &hit)`, with the cached normal.
-        let si = scene
-            .mesh
-            .interaction_with_ng(&hit, scene.accel.geometric_normal(hit.prim));
+        // Same as `scene.mesh.interaction(&ray, &hit)`.
+        let si = scene.mesh.interaction_with_ng(&hit, None);
         // Rays are spawned with unit directions, so t is the distance.
         let wo = -ray.dir.normalize_or_zero();
         let ng = si.ng;

@@ -288,11 +288,62 @@ const BUCKETS: usize = 12;
 const SMALL_NODE: usize = 4;
 /// Depth after which splits are forced to the median (keeps trails < 64 bits).
 const MAX_COST_DEPTH: u32 = 40;
+/// Subtrees over more lights than this build their two halves in parallel.
+pub const PARALLEL_ITEMS: usize = 4096;
+
+/// Builds the subtree over `items` into `out` (exactly `2·items.len() − 1`
+/// nodes, the subtree's root first, its left subtree next, then its right),
+/// where `out[0]` has the index `base` in the whole tree; returns the
+/// subtree's bounds.
+fn build_into(
+    items: &mut [(u32, LightBounds)],
+    out: &mut [Node],
+    base: u32,
+    depth: u32,
+    boxes: Option<Boxes>,
+) -> LightBounds {
+    debug_assert_eq!(out.len(), 2 * items.len() - 1);
+    if items.len() == 1 {
+        let (light, b) = items[0];
+        out[0] = Node {
+            bounds: b,
+            child_or_light: light,
+            is_leaf: true,
+        };
+        return b;
+    }
+    let (mid, lb, rb) = split(items, depth, boxes);
+    let (left, right) = items.split_at_mut(mid);
+    let (me, rest) = out.split_first_mut().expect("2n − 1 ≥ 1 nodes");
+    let (left_out, right_out) = rest.split_at_mut(2 * mid - 1);
+    let right_base = base + 2 * mid as u32;
+    let (bl, br) = if left.len() + right.len() > PARALLEL_ITEMS {
+        rayon::join(
+            || build_into(left, left_out, base + 1, depth + 1, lb),
+            || build_into(right, right_out, right_base, depth + 1, rb),
+        )
+    } else {
+        (
+            build_into(left, left_out, base + 1, depth + 1, lb),
+            build_into(right, right_out, right_base, depth + 1, rb),
+        )
+    };
+    let b = bl.union(&br);
+    *me = Node {
+        bounds: b,
+        child_or_light: right_base,
+        is_leaf: false,
+    };
+    b
+}
 
 impl LightBvh {
     /// Build the tree over `(light index, bounds)` pairs (lights with Φ ≤ 0 are
     /// left out). `num_lights` sizes the trail table. Deterministic: the
-    /// result depends only on the input order and values.
+    /// result depends only on the input order and values, not on the number
+    /// of threads (subtrees of over [`PARALLEL_ITEMS`] lights are built in
+    /// parallel with rayon, each into its own, precomputed range of nodes: a
+    /// subtree over `n` lights has exactly `2n − 1`).
     pub fn build(items: &[(u32, LightBounds)], num_lights: usize) -> LightBvh {
         let mut items: Vec<(u32, LightBounds)> = items
             .iter()
@@ -300,47 +351,37 @@ impl LightBvh {
             .filter(|(_, b)| b.phi > 0.0 && b.phi.is_finite())
             .collect();
         let mut bvh = LightBvh {
-            nodes: Vec::with_capacity(2 * items.len()),
+            nodes: Vec::new(),
             trail: vec![u64::MAX; num_lights],
         };
-        if !items.is_empty() {
-            bvh.build_rec(&mut items, 0, 0);
+        if items.is_empty() {
+            return bvh;
         }
-        bvh
-    }
-
-    fn build_rec(
-        &mut self,
-        items: &mut [(u32, LightBounds)],
-        trail: u64,
-        depth: u32,
-    ) -> LightBounds {
-        if items.len() == 1 {
-            let (light, b) = items[0];
-            self.nodes.push(Node {
-                bounds: b,
-                child_or_light: light,
-                is_leaf: true,
-            });
-            if let Some(t) = self.trail.get_mut(light as usize) {
-                *t = trail;
-            }
-            return b;
-        }
-        let mid = split(items, depth);
-        let me = self.nodes.len();
-        self.nodes.push(Node {
+        let placeholder = Node {
             bounds: items[0].1,
             child_or_light: 0,
-            is_leaf: false,
-        });
-        let (left, right) = items.split_at_mut(mid);
-        let bl = self.build_rec(left, trail, depth + 1);
-        self.nodes[me].child_or_light = self.nodes.len() as u32;
-        let br = self.build_rec(right, trail | (1u64 << depth), depth + 1);
-        let b = bl.union(&br);
-        self.nodes[me].bounds = b;
-        b
+            is_leaf: true,
+        };
+        bvh.nodes = vec![placeholder; 2 * items.len() - 1];
+        build_into(&mut items, &mut bvh.nodes, 0, 0, None);
+        // Bit trails, root to leaf (bit k = 1: right child at depth k).
+        let mut stack = vec![(0usize, 0u64, 0u32)];
+        while let Some((i, trail, depth)) = stack.pop() {
+            let node = &bvh.nodes[i];
+            if node.is_leaf {
+                if let Some(t) = bvh.trail.get_mut(node.child_or_light as usize) {
+                    *t = trail;
+                }
+            } else {
+                stack.push((
+                    node.child_or_light as usize,
+                    trail | (1u64 << depth),
+                    depth + 1,
+                ));
+                stack.push((i + 1, trail, depth + 1));
+            }
+        }
+        bvh
     }
 
     /// No light in the tree.
@@ -475,13 +516,16 @@ impl Stream {
 /// (two-sided axes flipped to the bucket's first).
 fn bucket_bounds(
     items: &[(u32, LightBounds)],
-    bucket_of: &impl Fn(&LightBounds) -> usize,
+    bucket_of: impl Fn(&LightBounds) -> usize,
+    bucket: &mut Vec<u8>,
 ) -> [Option<LightBounds>; BUCKETS] {
     let mut acc: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
     let mut first_w = [Vec3::ZERO; BUCKETS];
     let mut count = [0u32; BUCKETS];
+    bucket.clear();
     for (_, b) in items {
         let k = bucket_of(b);
+        bucket.push(k as u8);
         count[k] += 1;
         match &mut acc[k] {
             None => {
@@ -522,18 +566,49 @@ fn bucket_bounds(
     acc
 }
 
-/// Partition `items` (≥ 2) and return the split index in 1..len: the
+/// The centroid box and the position box of a set of lights.
+#[derive(Clone, Copy, Debug)]
+struct Boxes {
+    clo: Vec3,
+    chi: Vec3,
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Boxes {
+    const EMPTY: Boxes = Boxes {
+        clo: Vec3::INFINITY,
+        chi: Vec3::NEG_INFINITY,
+        lo: Vec3::INFINITY,
+        hi: Vec3::NEG_INFINITY,
+    };
+
+    #[inline(always)]
+    fn add(&mut self, b: &LightBounds) {
+        let c = b.centroid();
+        self.clo = self.clo.min(c);
+        self.chi = self.chi.max(c);
+        self.lo = self.lo.min(b.lo);
+        self.hi = self.hi.max(b.hi);
+    }
+}
+
+/// Partition `items` (≥ 2) and return the split index in 1..len (and the
+/// two sides' [`Boxes`] when they were gathered on the way): the
 /// minimum of pbrt-v4's surface-area-orientation cost over 12 buckets per
 /// axis for large nodes; the median of the longest centroid axis for small
 /// ones, deep ones, or when no bucket split exists.
-fn split(items: &mut [(u32, LightBounds)], depth: u32) -> usize {
+fn split(
+    items: &mut [(u32, LightBounds)],
+    depth: u32,
+    boxes: Option<Boxes>,
+) -> (usize, Option<Boxes>, Option<Boxes>) {
     let n = items.len();
-    let (mut clo, mut chi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for (_, b) in items.iter() {
-        let c = b.centroid();
-        clo = clo.min(c);
-        chi = chi.max(c);
-    }
+    let Boxes { clo, chi, lo, hi } = boxes.unwrap_or_else(|| {
+        let mut b = Boxes::EMPTY;
+        items.iter().for_each(|(_, it)| b.add(it));
+        b
+    });
     let ext = chi - clo;
     let axis = if ext.x >= ext.y && ext.x >= ext.z {
         0
@@ -549,27 +624,25 @@ fn split(items: &mut [(u32, LightBounds)], depth: u32) -> usize {
                 .total_cmp(&b.1.centroid()[axis])
                 .then(a.0.cmp(&b.0))
         });
-        mid
+        (mid, None, None)
     };
     if n <= SMALL_NODE || depth >= MAX_COST_DEPTH || !(ext.max_element() > 0.0) {
         return median(items, axis);
     }
     // Node bounds (for Kr) as a box.
-    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for (_, b) in items.iter() {
-        lo = lo.min(b.lo);
-        hi = hi.max(b.hi);
-    }
     let diag = hi - lo;
     let mut best = (f32::INFINITY, 0usize, 0usize);
+    // Each item's bucket, computed once for the cost and the partition.
+    let mut bucket: Vec<u8> = Vec::with_capacity(n);
     // Binned along the longest centroid axis only (pbrt-v4 tries all three;
     // one axis keeps the build of 1 M lights well under a second).
     for dim in [axis] {
+        let (c0, e) = (clo[dim], ext[dim]);
         let bucket_of = |b: &LightBounds| {
-            let t = (b.centroid()[dim] - clo[dim]) / ext[dim];
+            let t = (b.centroid()[dim] - c0) / e;
             ((t * BUCKETS as f32) as usize).min(BUCKETS - 1)
         };
-        let buckets = bucket_bounds(items, &bucket_of);
+        let buckets = bucket_bounds(items, bucket_of, &mut bucket);
         let kr = diag.max_element() / diag[dim].max(f32::MIN_POSITIVE);
         let cost = |b: &Option<LightBounds>| {
             b.map_or(0.0, |b| b.phi * b.m_omega() * kr * b.surface_area())
@@ -600,27 +673,28 @@ fn split(items: &mut [(u32, LightBounds)], depth: u32) -> usize {
     if !best.0.is_finite() {
         return median(items, axis);
     }
-    let (_, dim, split_bucket) = best;
-    let (lo_c, ext_d) = (clo[dim], ext[dim]);
-    let in_left = |b: &LightBounds| {
-        let t = (b.centroid()[dim] - lo_c) / ext_d;
-        ((t * BUCKETS as f32) as usize).min(BUCKETS - 1) < split_bucket
-    };
-    // Stable-order partition (deterministic).
-    let mut left: Vec<(u32, LightBounds)> = Vec::with_capacity(n);
+    let (_, _, split_bucket) = best;
+    // Stable-order partition (deterministic): the left side compacted in
+    // place, the right side through a buffer. When every item lands on one
+    // side the order is unchanged.
+    // The children's boxes are gathered on the way (min / max: exact in
+    // any order).
     let mut right: Vec<(u32, LightBounds)> = Vec::with_capacity(n);
-    for it in items.iter() {
-        if in_left(&it.1) {
-            left.push(*it);
+    let mut mid = 0;
+    let (mut lb, mut rb) = (Boxes::EMPTY, Boxes::EMPTY);
+    for i in 0..n {
+        if (bucket[i] as usize) < split_bucket {
+            lb.add(&items[i].1);
+            items[mid] = items[i];
+            mid += 1;
         } else {
-            right.push(*it);
+            rb.add(&items[i].1);
+            right.push(items[i]);
         }
     }
-    let mid = left.len();
+    items[mid..].copy_from_slice(&right);
     if mid == 0 || mid == n {
         return median(items, axis);
     }
-    items[..mid].copy_from_slice(&left);
-    items[mid..].copy_from_slice(&right);
-    mid
+    (mid, Some(lb), Some(rb))
 }

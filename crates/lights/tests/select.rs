@@ -192,10 +192,85 @@ fn build_one_million() {
     let (mesh, materials) = many_lights(1_000_000, 4);
     let t = std::time::Instant::now();
     let ls = LightSampler::build(&mesh, &materials);
+    let total = t.elapsed().as_secs_f64();
+    let items = bvh_items(&mesh, &materials);
+    let t = std::time::Instant::now();
+    let cpu = process_cpu_s();
+    let bvh = lumis_lights::bvh::LightBvh::build(&items, mesh.len());
+    let cpu = process_cpu_s().zip(cpu).map(|(b, a)| b - a);
     println!(
-        "LightSampler::build (power tables + BVH) over 1M triangles: {:.3} s, {} nodes, depth {}",
+        "LightSampler::build (power tables + BVH) over 1M triangles: {total:.3} s; LightBvh::build alone {:.3} s wall, {cpu:?} s CPU (all threads), {} nodes, depth {}, pmf digest {:016x}",
         t.elapsed().as_secs_f64(),
         ls.bvh().num_nodes(),
-        ls.bvh().depth()
+        ls.bvh().depth(),
+        pmf_digest(&bvh, mesh.len())
     );
+}
+
+/// User + system CPU time of this process (Linux `/proc/self/stat`, in
+/// clock ticks of 10 ms), `None` elsewhere.
+fn process_cpu_s() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// The BVH items `LightSampler::build` makes (one per emissive triangle).
+fn bvh_items(
+    mesh: &TriangleMesh,
+    materials: &[Material],
+) -> Vec<(u32, lumis_lights::bvh::LightBounds)> {
+    (0..mesh.len() as u32)
+        .map(|i| {
+            let v = mesh.vertices(i);
+            let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
+            let e = materials[mesh.material[i as usize] as usize].emission;
+            let phi = e.element_sum() / 3.0 * mesh.area(i) * std::f32::consts::PI * 2.0;
+            (i, lumis_lights::bvh::LightBounds::triangle(v, n, phi))
+        })
+        .collect()
+}
+
+/// A hash of the tree's pmf bits over fixed points and lights: equal for
+/// equal trees.
+fn pmf_digest(bvh: &lumis_lights::bvh::LightBvh, lights: usize) -> u64 {
+    let mut rng = Pcg32::new(77, 1);
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for _ in 0..2000 {
+        let p = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 10.0 - 5.0;
+        let light = rng.next_u32() % lights as u32;
+        let sel = bvh.sample(p, Vec3::Y, rng.next_2d());
+        for x in [
+            bvh.pmf(p, Vec3::Y, light).to_bits() as u64,
+            sel.map_or(u64::MAX, |(l, q)| ((l as u64) << 32) | q.to_bits() as u64),
+        ] {
+            h = (h ^ x).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// The tree does not depend on the number of threads that build it (the
+/// build splits its work over rayon's pool for large subtrees).
+#[test]
+fn bvh_build_is_independent_of_thread_count() {
+    let (mesh, materials) = many_lights(60_000, 5);
+    let items = bvh_items(&mesh, &materials);
+    let digest = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                pmf_digest(
+                    &lumis_lights::bvh::LightBvh::build(&items, mesh.len()),
+                    mesh.len(),
+                )
+            })
+    };
+    let one = digest(1);
+    assert_eq!(digest(3), one);
+    assert_eq!(digest(2), one);
 }
