@@ -25,6 +25,8 @@
 //! the side that gives the smaller cone, and importance uses |cos θ_w|.
 
 use glam::{Quat, Vec2, Vec3};
+use lumis_sampling::projected_triangle::{projected_solid_angle, triangle_above_plane};
+use lumis_sampling::spherical_triangle::triangle_solid_angle;
 use std::f32::consts::PI;
 
 /// Bounds of the light a subtree emits (pbrt-v4 `LightBounds`).
@@ -180,8 +182,11 @@ impl LightBounds {
     pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
         let pc = self.centroid();
         let diag = self.hi - self.lo;
-        // Clamped squared distance (pbrt-v4: at least half the diagonal's length).
-        let d2 = p.distance_squared(pc).max(diag.length() * 0.5);
+        // Clamped squared distance: at least the squared radius of the box's
+        // bounding sphere. (pbrt-v4 clamps by half the diagonal's *length*,
+        // which is not scale-invariant: in a scene 1e-3 across it hides the
+        // distance and NEE's variance on many-lights grew by 19 %.)
+        let d2 = p.distance_squared(pc).max(0.25 * diag.length_squared());
         let wi = (p - pc).normalize_or_zero();
         let mut cos_w = self.w.dot(wi);
         if self.two_sided {
@@ -237,6 +242,89 @@ impl LightBounds {
     }
 }
 
+/// [`LightBounds`] in the form the descent reads it, with what does not
+/// depend on the receiver precomputed: the centroid, the squared radius of
+/// the bounding sphere (also the floor of the squared distance) and the
+/// cone's sine.
+/// [`QueryBounds::importance`] is [`LightBounds::importance`] with two square
+/// roots and two divisions fewer (the descent evaluates it twice per level,
+/// for sampling and again for the MIS pmf of an emitter hit: a third of a
+/// render's time on veach-mis before this).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QueryBounds {
+    centroid: Vec3,
+    w: Vec3,
+    phi: f32,
+    /// Squared radius of the box's bounding sphere, |diag|²/4.
+    r2: f32,
+    /// Floor under the squared distance, |diag|²/4 (see `LightBounds::importance`).
+    d2_min: f32,
+    cos_theta_o: f32,
+    sin_theta_o: f32,
+    cos_theta_e: f32,
+    two_sided: bool,
+}
+
+impl QueryBounds {
+    /// The query form of `b`.
+    pub fn new(b: &LightBounds) -> QueryBounds {
+        let diag = b.hi - b.lo;
+        QueryBounds {
+            centroid: b.centroid(),
+            w: b.w,
+            phi: b.phi,
+            r2: 0.25 * diag.length_squared(),
+            d2_min: 0.25 * diag.length_squared(),
+            cos_theta_o: b.cos_theta_o,
+            sin_theta_o: safe_sqrt(1.0 - b.cos_theta_o * b.cos_theta_o),
+            cos_theta_e: b.cos_theta_e,
+            two_sided: b.two_sided,
+        }
+    }
+
+    /// [`LightBounds::importance`] of the bounds at the receiver (`p`, unit
+    /// normal `n` or ZERO), to rounding: Φ cos θ′ / d² · cos θ′_i with the
+    /// same clamps. The direction to `p` and the sine of the bounding angle
+    /// share one reciprocal square root: sin θ_b = r/|p − c|.
+    #[inline]
+    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let v = p - self.centroid;
+        let dc2 = v.length_squared();
+        let d2 = dc2.max(self.d2_min);
+        let inv = dc2.sqrt().recip();
+        let (wi, cos_b, sin_b) = if dc2 > self.r2 && inv.is_finite() {
+            let s2 = self.r2 * inv * inv;
+            (v * inv, safe_sqrt(1.0 - s2), safe_sqrt(s2))
+        } else {
+            // Inside the bounding sphere (or at its centre): every direction.
+            (v.normalize_or_zero(), -1.0, 0.0)
+        };
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
+        // cos θ′ = cos(max(0, θ_w − θ_o − θ_b)).
+        let cos_x = cos_sub_clamped(sin_w, cos_w, self.sin_theta_o, self.cos_theta_o);
+        let sin_x = sin_sub_clamped(sin_w, cos_w, self.sin_theta_o, self.cos_theta_o);
+        let cos_p = cos_sub_clamped(sin_x, cos_x, sin_b, cos_b);
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        let mut importance = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = wi.dot(n).abs();
+            let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
+            importance *= cos_sub_clamped(sin_i, cos_i, sin_b, cos_b);
+        }
+        if importance.is_finite() {
+            importance.max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
 /// Union of the direction cones (a, cos θ_a) and (b, cos θ_b) (pbrt-v4
 /// `DirectionCone Union`): the axis rotated from a towards b.
 fn cone_union(a: Vec3, cos_a: f32, b: Vec3, cos_b: f32) -> (Vec3, f32) {
@@ -278,7 +366,52 @@ pub struct LightBvh {
     nodes: Vec<Node>,
     /// Per light index: its root-to-leaf bit trail, `u64::MAX` if not in the tree.
     trail: Vec<u64>,
+    /// Per node: its bounds in query form (what the descent reads).
+    query: Vec<QueryBounds>,
+    /// Per light index: the triangle of a triangle light and Φ/A, for the
+    /// exact choice between two sibling leaves ([`LightBvh::set_triangles`]).
+    triangles: Vec<Option<LeafTriangle>>,
 }
+
+/// An emitting triangle as the descent's last decision sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LeafTriangle {
+    v: [Vec3; 3],
+    /// Φ/A, proportional to the triangle's radiance.
+    phi_per_area: f32,
+}
+
+impl LeafTriangle {
+    /// What the triangle sends to the receiver (`p`, unit normal `n` or
+    /// ZERO), up to a factor common to all triangles: radiance × projected
+    /// solid angle ∫cos θ dω when the triangle is wholly above the
+    /// receiver's plane (on either side), else radiance × solid angle (an
+    /// upper bound: positive wherever the triangle can light `p`).
+    #[inline]
+    fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let e = if n != Vec3::ZERO {
+            let c = (self.v[0] + self.v[1] + self.v[2]) * (1.0 / 3.0) - p;
+            let up = if n.dot(c) >= 0.0 { n } else { -n };
+            if triangle_above_plane(self.v, p, up, 0.0) {
+                projected_solid_angle(self.v, p, up)
+            } else {
+                triangle_solid_angle(self.v, p)
+            }
+        } else {
+            triangle_solid_angle(self.v, p)
+        };
+        let i = self.phi_per_area * e;
+        if i.is_finite() { i.max(0.0) } else { 0.0 }
+    }
+}
+
+/// Smallest cumulative and per-decision probability at which
+/// [`LightBvh::sample_reusing`] still draws a decision from the rescaled
+/// point coordinate (see there).
+pub const REUSE_MIN_PROBABILITY: f32 = 1.0 / 16.0;
+
+/// The largest f32 below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
 /// Number of buckets of the binned build per axis (pbrt-v4: 12).
 const BUCKETS: usize = 12;
@@ -353,6 +486,8 @@ impl LightBvh {
         let mut bvh = LightBvh {
             nodes: Vec::new(),
             trail: vec![u64::MAX; num_lights],
+            query: Vec::new(),
+            triangles: Vec::new(),
         };
         if items.is_empty() {
             return bvh;
@@ -381,6 +516,11 @@ impl LightBvh {
                 stack.push((i + 1, trail, depth + 1));
             }
         }
+        bvh.query = bvh
+            .nodes
+            .iter()
+            .map(|n| QueryBounds::new(&n.bounds))
+            .collect();
         bvh
     }
 
@@ -405,14 +545,13 @@ impl LightBvh {
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
-                if i > 0 || node.bounds.importance(p, n) > 0.0 {
+                if i > 0 || self.query[i].importance(p, n) > 0.0 {
                     return Some((node.child_or_light, pmf));
                 }
                 return None;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let cl = self.nodes[l].bounds.importance(p, n);
-            let cr = self.nodes[r].bounds.importance(p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
             if !(total > 0.0) {
                 return None;
@@ -426,6 +565,74 @@ impl LightBvh {
                 i = r;
             }
             uc = stream.next();
+        }
+    }
+
+    /// Select a light as [`LightBvh::sample`] does, with the same
+    /// probabilities (so [`LightBvh::pmf`] holds for it too), but take the
+    /// first decisions from `u_reuse`, one coordinate of the light point's 2D
+    /// sample, and return that coordinate rescaled to a fresh uniform on
+    /// [0, 1) for the point (the light, its pmf, the rescaled coordinate).
+    ///
+    /// Why: with a stratified (Sobol) point pair, the choice of triangle and
+    /// the point on it are then one stratified 2D sample over the union of
+    /// the triangles (Mitsuba 3's `sample_reuse`), instead of a stratified
+    /// point inside a triangle chosen by an unrelated number: a lamp of two
+    /// triangles gets its 2D strata over the whole quad.
+    ///
+    /// Exactness: a decision of probability q from a uniform rescaled by the
+    /// cumulative probability P so far is drawn from a grid of 2^24·P points,
+    /// so its probability is off by at most 2^-24/P. Reuse stops (the
+    /// remaining decisions come from the hashed stream, as in `sample`) at
+    /// the first decision where P or min(q, 1 − q) is below
+    /// [`REUSE_MIN_PROBABILITY`] (1/16): every decision's relative error stays
+    /// below 2^-16.
+    #[inline]
+    pub fn sample_reusing(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        u_sel: Vec2,
+        u_reuse: f32,
+    ) -> Option<(u32, f32, f32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut stream = Stream::new(Vec2::new(u_sel.x, u_sel.y + u_reuse));
+        let mut reusing = true;
+        let mut u = u_reuse;
+        let mut pmf = 1.0f32;
+        let mut i = 0usize;
+        loop {
+            let node = &self.nodes[i];
+            if node.is_leaf {
+                if i > 0 || self.query[i].importance(p, n) > 0.0 {
+                    return Some((node.child_or_light, pmf, u));
+                }
+                return None;
+            }
+            let (l, r) = (i + 1, node.child_or_light as usize);
+            let (cl, cr) = self.child_importances(l, r, p, n);
+            let total = cl + cr;
+            if !(total > 0.0) {
+                return None;
+            }
+            let pl = cl / total;
+            reusing &= pmf >= REUSE_MIN_PROBABILITY && pl.min(1.0 - pl) >= REUSE_MIN_PROBABILITY;
+            let uc = if reusing { u } else { stream.next() };
+            if uc < pl {
+                pmf *= pl;
+                i = l;
+                if reusing {
+                    u = (u / pl).min(ONE_MINUS_EPSILON);
+                }
+            } else {
+                pmf *= 1.0 - pl;
+                i = r;
+                if reusing {
+                    u = ((u - pl) / (1.0 - pl)).clamp(0.0, ONE_MINUS_EPSILON);
+                }
+            }
         }
     }
 
@@ -445,14 +652,13 @@ impl LightBvh {
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
-                if i > 0 || node.bounds.importance(p, n) > 0.0 {
+                if i > 0 || self.query[i].importance(p, n) > 0.0 {
                     return pmf;
                 }
                 return 0.0;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let cl = self.nodes[l].bounds.importance(p, n);
-            let cr = self.nodes[r].bounds.importance(p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
             if !(total > 0.0) {
                 return 0.0;
@@ -467,6 +673,44 @@ impl LightBvh {
             }
             bits >>= 1;
         }
+    }
+
+    /// Give the tree the vertices and Φ/A of its triangle lights (indexed by
+    /// light; `None` for other kinds). Then a choice between two sibling
+    /// leaves that are both triangles uses their radiance × projected solid
+    /// angle from the receiver instead of their bounds: the two triangles of
+    /// a quad lamp share one bounding box and one normal, so their bounds
+    /// give each 1/2 wherever the receiver is, while under a large lamp one
+    /// of them can send 97 % of the light (a relative variance of 0.9 in
+    /// NEE). Sampling and [`LightBvh::pmf`] both use it.
+    pub fn set_triangles(&mut self, triangles: Vec<Option<([Vec3; 3], f32)>>) {
+        self.triangles = triangles
+            .into_iter()
+            .map(|t| {
+                t.map(|(v, phi_per_area)| LeafTriangle { v, phi_per_area })
+                    .filter(|t| t.phi_per_area > 0.0 && t.phi_per_area.is_finite())
+            })
+            .collect();
+    }
+
+    /// Importances of the children `l`, `r` of an interior node: their
+    /// bounds' ([`QueryBounds::importance`]), refined by the triangles
+    /// themselves when both are triangle leaves (see `set_triangles`).
+    #[inline]
+    fn child_importances(&self, l: usize, r: usize, p: Vec3, n: Vec3) -> (f32, f32) {
+        let cl = self.query[l].importance(p, n);
+        let cr = self.query[r].importance(p, n);
+        let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
+        if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
+            let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
+            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
+                let (el, er) = (a.importance(p, n), b.importance(p, n));
+                if el > 0.0 && er > 0.0 {
+                    return (el, er);
+                }
+            }
+        }
+        (cl, cr)
     }
 
     /// Number of nodes.
