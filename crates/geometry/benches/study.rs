@@ -103,7 +103,7 @@ fn ratio(name: &str, mesh: &lumis_geometry::TriangleMesh, params: BvhBuildParams
     let accel = Accel::build_with_params(mesh, params);
     let raw = RawObvhs::build(mesh, params);
     println!(
-        "\n{name}: Accel {:.1} MB ({} nodes x 96 B, {} leaf slots x 52 B), built in {:.3} s",
+        "\n{name}: Accel {:.1} MB ({} nodes x 96 B, {} leaf slots x 48 B), built in {:.3} s",
         accel.memory_bytes() as f64 / 1e6,
         accel.num_nodes(),
         accel.num_slots(),
