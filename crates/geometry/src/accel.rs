@@ -405,6 +405,7 @@ impl Accel {
             leaf.push(LeafTri::new(mesh.vertices(prim), prim));
         }
         drop(bvh);
+        crate::huge::release_free_memory();
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
         Accel {
             nodes,

@@ -34,3 +34,16 @@ fn advise(start: usize, bytes: usize) {
 
 #[cfg(not(target_os = "linux"))]
 fn advise(_start: usize, _bytes: usize) {}
+
+/// Hands the memory freed by the BVH build (obvhs's transient trees, boxes
+/// and sort buffers: several times the final structure) back to the OS.
+/// glibc keeps freed blocks below its mmap threshold in its heap, where they
+/// stayed resident after loading; `malloc_trim` returns them. Elsewhere a
+/// no-op.
+pub(crate) fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `malloc_trim` only releases free memory; it is thread-safe.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}

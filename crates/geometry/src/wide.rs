@@ -226,38 +226,46 @@ pub(crate) fn test_portable(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32
 
 /// [`test_portable`] in AVX2 + FMA (`t = q·scale + c` in one rounding).
 ///
+/// Not itself a `#[target_feature]` function, so that it can be
+/// `#[inline(always)]`d into the AVX2 / AVX-512 traversals (a
+/// `target_feature` function is only inlined at the compiler's discretion,
+/// and was not: a call and a round trip of the distances through memory per
+/// node); its intrinsics are inlined once it sits inside them.
+///
 /// # Safety
-/// The CPU must support AVX2 and FMA.
+/// The CPU must support AVX2 and FMA, and the caller must be compiled with
+/// them enabled (`#[target_feature(enable = "avx2,fma")]`).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[inline]
+#[inline(always)]
 pub(crate) unsafe fn test_avx2(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32; WIDTH]) {
     use std::arch::x86_64::*;
-    let (scale, offset) = frame(node, r);
-    let mut tmin = _mm256_setzero_ps();
-    let mut tmax = _mm256_set1_ps(t_max);
     #[inline(always)]
     fn load_q(row: &[u8; WIDTH]) -> __m256 {
         // SAFETY: the row is 8 bytes; `_mm_loadl_epi64` reads exactly 8,
-        // unaligned. Only called from `avx2` code.
+        // unaligned. Only reached from AVX2 code (see `test_avx2`).
         unsafe {
             let b = _mm_loadl_epi64(row.as_ptr() as *const __m128i);
             _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
         }
     }
-    for a in 0..3 {
-        let near = load_q(&node.q[r.near[a]]);
-        let far = load_q(&node.q[r.far[a]]);
-        let s = _mm256_set1_ps(scale[a]);
-        let tn = _mm256_fmadd_ps(near, s, _mm256_set1_ps(offset[a] - r.slack[a]));
-        let tf = _mm256_fmadd_ps(far, s, _mm256_set1_ps(offset[a] + r.slack[a]));
-        tmin = _mm256_max_ps(tmin, tn);
-        tmax = _mm256_min_ps(tmax, tf);
+    let (scale, offset) = frame(node, r);
+    // SAFETY: AVX2 + FMA are available (the caller's contract).
+    unsafe {
+        let mut tmin = _mm256_setzero_ps();
+        let mut tmax = _mm256_set1_ps(t_max);
+        for a in 0..3 {
+            let near = load_q(&node.q[r.near[a]]);
+            let far = load_q(&node.q[r.far[a]]);
+            let s = _mm256_set1_ps(scale[a]);
+            let tn = _mm256_fmadd_ps(near, s, _mm256_set1_ps(offset[a] - r.slack[a]));
+            let tf = _mm256_fmadd_ps(far, s, _mm256_set1_ps(offset[a] + r.slack[a]));
+            tmin = _mm256_max_ps(tmin, tn);
+            tmax = _mm256_min_ps(tmax, tf);
+        }
+        let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax);
+        let mask = _mm256_movemask_ps(hit) as u32 & node.valid as u32;
+        let mut out = [0.0f32; WIDTH];
+        _mm256_storeu_ps(out.as_mut_ptr(), tmin);
+        (mask, out)
     }
-    let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax);
-    let mask = _mm256_movemask_ps(hit) as u32 & node.valid as u32;
-    let mut out = [0.0f32; WIDTH];
-    // SAFETY: `out` holds 8 f32.
-    unsafe { _mm256_storeu_ps(out.as_mut_ptr(), tmin) };
-    (mask, out)
 }
