@@ -8,7 +8,7 @@ use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::spawn::gamma;
 use crate::wide::{self, Isa, Node8, NodeRay};
-use glam::{Vec3, Vec3A, Vec3Swizzles};
+use glam::{Vec3, Vec3A, Vec3Swizzles, Vec4};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
@@ -38,22 +38,30 @@ pub struct Hit {
 /// Triangle vertices laid out for the leaf test in BVH primitive order:
 /// structure-of-arrays per triangle, `x = (p0.x, p1.x, p2.x)` etc., so that the
 /// three vertices are sheared at once in SIMD lanes and a leaf reads 48
-/// contiguous bytes per triangle.
+/// contiguous bytes per triangle. The fourth lane of `x` holds the bits of
+/// the triangle's index in the mesh: the hit's index comes with the data just
+/// read (a separate slot → index array cost a cache miss per ray).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
 pub(crate) struct LeafTri {
-    x: Vec3A,
+    x: Vec4,
     y: Vec3A,
     z: Vec3A,
 }
 
 impl LeafTri {
-    fn new(v: [Vec3; 3]) -> Self {
+    fn new(v: [Vec3; 3], prim: u32) -> Self {
         Self {
-            x: Vec3A::new(v[0].x, v[1].x, v[2].x),
+            x: Vec4::new(v[0].x, v[1].x, v[2].x, f32::from_bits(prim)),
             y: Vec3A::new(v[0].y, v[1].y, v[2].y),
             z: Vec3A::new(v[0].z, v[1].z, v[2].z),
         }
+    }
+
+    /// The triangle's index in the mesh.
+    #[inline(always)]
+    fn prim(&self) -> u32 {
+        self.x.w.to_bits()
     }
 }
 
@@ -61,10 +69,11 @@ impl LeafTri {
 struct PreparedRay {
     /// Node-test constants: the reciprocal direction with each |component|
     /// clamped to ≥ 1e-18 (as Embree does) so slab distances stay finite, its
-    /// signs picking the near planes, and the slab offsets `o/d ± S` where
+    /// signs picking the near planes, the origin, and the slack
     /// `S = γ(8)·|1/d|·(2·extent + 2·|bounds| + |o|)` (per axis, scene-wide
-    /// `extent` and largest `|coordinate|`) bounds the rounding error of
-    /// every slab distance `(b − o)/d` of every node.
+    /// `extent` and largest `|coordinate|`), which bounds the rounding error
+    /// of every slab distance `fl(q·(2^e/d) + fl(fl(p − o)/d) ± S)` of every
+    /// node (at most γ(3)·|1/d|·(|p| + |b| + 2|o|) plus the reciprocal's).
     node: NodeRay,
     t_max: f32,
     /// Origin coordinates splatted over the three vertex lanes.
@@ -101,16 +110,13 @@ impl PreparedRay {
         let inv_dir = Vec3A::ONE / clamped.copysign(dir);
         let o = Vec3A::from(ray.origin);
         let dz = dir[kz];
-        let o_inv = o * inv_dir;
         let slack = NODE_SLACK * inv_dir.abs() * (scene_slack + o.abs());
-        let lo = o_inv + slack;
-        let hi = o_inv - slack;
         let neg = [inv_dir.x < 0.0, inv_dir.y < 0.0, inv_dir.z < 0.0];
         Some(Self {
             node: NodeRay {
                 inv_dir: inv_dir.to_array(),
-                slab_lo: lo.to_array(),
-                slab_hi: hi.to_array(),
+                origin: o.to_array(),
+                slack: slack.to_array(),
                 near: [
                     neg[0] as usize * 3,
                     1 + neg[1] as usize * 3,
@@ -153,7 +159,7 @@ fn intersect_tri<const KZ: usize>(
     r: &PreparedRay,
     t_max: f32,
 ) -> Option<(f32, f32, f32)> {
-    let dx = tri.x - r.ox;
+    let dx = Vec3A::from_vec4(tri.x) - r.ox;
     let dy = tri.y - r.oy;
     let dz = tri.z - r.oz;
     // Permute (kx, ky, kz) = (kz+1, kz+2, kz) mod 3; resolved at compile time.
@@ -249,12 +255,6 @@ pub struct Accel {
     nodes: Vec<Node8>,
     /// Leaf triangle data, indexed by BVH primitive slot.
     tris: Vec<LeafTri>,
-    /// Slot → triangle index in the mesh.
-    prims: Vec<u32>,
-    /// Per mesh triangle: its unit geometric normal, exactly as
-    /// `TriangleMesh::interaction` computes it (`+Z` for triangles that are
-    /// not in the BVH and so are never hit).
-    prim_ng: Vec<Vec3>,
     /// `2·extent + 2·max|coordinate|` of the scene bounds, per axis (for the
     /// node-test error bound).
     scene_slack: Vec3A,
@@ -265,7 +265,8 @@ pub struct Accel {
     build_time: Duration,
 }
 
-/// Traversal stack entry: the entry distance of a child and `node << 3 | slot`.
+/// Traversal stack entry: the entry distance of a child and its reference
+/// (`Node8::child`, decoded by [`wide::decode`]).
 type Entry = (f32, u32);
 
 /// Capacity of the on-stack traversal stack. obvhs's CWBVH is at most 32
@@ -356,16 +357,9 @@ impl Accel {
             hi = hi.max(thi);
             aabbs.push(Aabb::new(tlo, thi));
         }
-        let prim_ng = (0..mesh.len() as u32)
-            .map(|prim| {
-                mesh.try_vertices(prim)
-                    .map_or(Vec3::Z, crate::mesh::geometric_normal)
-            })
-            .collect();
         if ids.is_empty() {
             return Accel {
                 isa,
-                prim_ng,
                 build_time: start.elapsed(),
                 ..Default::default()
             };
@@ -405,21 +399,18 @@ impl Accel {
         let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
         drop(bvh2);
         let nodes = wide::from_cwbvh(&bvh);
-        let mut leaf = Vec::with_capacity(bvh.primitive_indices.len());
-        let mut prims = Vec::with_capacity(bvh.primitive_indices.len());
+        let mut leaf = crate::huge::vec_with_capacity(bvh.primitive_indices.len());
         for &i in &bvh.primitive_indices {
             let prim = ids[i as usize];
-            leaf.push(LeafTri::new(mesh.vertices(prim)));
-            prims.push(prim);
+            leaf.push(LeafTri::new(mesh.vertices(prim), prim));
         }
         drop(bvh);
+        crate::huge::release_free_memory();
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
         Accel {
             nodes,
             scene_slack,
             tris: leaf,
-            prims,
-            prim_ng,
             filter_bits: Vec::new(),
             isa,
             build_time: start.elapsed(),
@@ -472,15 +463,7 @@ impl Accel {
     /// Number of BVH primitive slots (≥ number of valid triangles when obvhs
     /// splits large triangles over several leaves).
     pub fn num_slots(&self) -> usize {
-        self.prims.len()
-    }
-
-    /// The unit geometric normal of mesh triangle `prim` (the same bits as
-    /// [`TriangleMesh::interaction`] computes), or `None` out of range. Pass
-    /// it to [`TriangleMesh::interaction_with_ng`].
-    #[inline]
-    pub fn geometric_normal(&self, prim: u32) -> Option<Vec3> {
-        self.prim_ng.get(prim as usize).copied()
+        self.tris.len()
     }
 
     /// Number of 8-wide BVH nodes.
@@ -492,8 +475,6 @@ impl Accel {
     pub fn memory_bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<Node8>()
             + self.tris.capacity() * std::mem::size_of::<LeafTri>()
-            + self.prims.capacity() * 4
-            + self.prim_ng.capacity() * std::mem::size_of::<Vec3>()
             + self.filter_bits.capacity() * 8
     }
 
@@ -694,7 +675,8 @@ impl Accel {
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let e = (tmin[i], ((node as u32) << 3) | i as u32);
+                let e = (tmin[i], n.child[i]);
+                self.prefetch(e.1);
                 let mut j = k;
                 while j > 0 && hits[j - 1].0 < e.0 {
                     hits[j] = hits[j - 1];
@@ -714,15 +696,14 @@ impl Accel {
                 if t > t_best {
                     continue;
                 }
-                let (nd, slot) = ((e >> 3) as usize, (e & 7) as usize);
-                let parent = &nodes[nd];
-                let child = parent.child[slot] as usize;
-                let count = parent.count[slot] as usize;
-                if count == 0 {
-                    node = child;
-                    continue 'traverse;
-                }
-                for slot in child..child + count {
+                let (first, count) = match wide::decode(e) {
+                    Ok(child) => {
+                        node = child;
+                        continue 'traverse;
+                    }
+                    Err(leaf) => leaf,
+                };
+                for slot in first..first + count {
                     if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best)
                         && t < t_best
                         && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
@@ -735,7 +716,7 @@ impl Accel {
         }
         best.map(|(slot, b1, b2)| Hit {
             t: t_best,
-            prim: self.prims[slot],
+            prim: self.tris[slot].prim(),
             b1,
             b2,
         })
@@ -755,23 +736,23 @@ impl Accel {
             let n = &nodes[node];
             let (mut mask, _) = Self::node_test::<ISA>(n, &r.node, r.t_max);
             while mask != 0 {
-                let i = mask.trailing_zeros();
+                let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                stack.push((0.0, ((node as u32) << 3) | i));
+                self.prefetch(n.child[i]);
+                stack.push((0.0, n.child[i]));
             }
             loop {
                 let Some((_, e)) = stack.pop() else {
                     break 'traverse;
                 };
-                let (nd, slot) = ((e >> 3) as usize, (e & 7) as usize);
-                let parent = &nodes[nd];
-                let child = parent.child[slot] as usize;
-                let count = parent.count[slot] as usize;
-                if count == 0 {
-                    node = child;
-                    continue 'traverse;
-                }
-                for slot in child..child + count {
+                let (first, count) = match wide::decode(e) {
+                    Ok(child) => {
+                        node = child;
+                        continue 'traverse;
+                    }
+                    Err(leaf) => leaf,
+                };
+                for slot in first..first + count {
                     if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max)
                         && t < r.t_max
                         && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
@@ -784,6 +765,39 @@ impl Accel {
         false
     }
 
+    /// Asks for the data of child reference `child` (a node's two cache
+    /// lines, or a leaf's triangles) to be brought into the cache: children
+    /// are tested as soon as their parent is, and fetching all of them at
+    /// once overlaps their misses.
+    #[inline(always)]
+    fn prefetch(&self, child: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let (ptr, bytes) = match wide::decode(child) {
+                Ok(node) => (
+                    self.nodes.as_ptr().wrapping_add(node) as *const i8,
+                    std::mem::size_of::<Node8>(),
+                ),
+                Err((first, count)) => (
+                    self.tris.as_ptr().wrapping_add(first) as *const i8,
+                    count * std::mem::size_of::<LeafTri>(),
+                ),
+            };
+            let mut off = 0;
+            while off < bytes {
+                // SAFETY: a prefetch never faults, whatever the address.
+                #[allow(unused_unsafe)]
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(off))
+                };
+                off += 64;
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = child;
+    }
+
     /// The filter's verdict on a leaf hit (true for unmarked triangles).
     #[inline(always)]
     fn accept_slot(
@@ -794,7 +808,7 @@ impl Accel {
         b2: f32,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
-        let prim = self.prims[slot];
+        let prim = self.tris[slot].prim();
         !self.needs_filter(prim) || filter(Hit { t, prim, b1, b2 })
     }
 }
