@@ -383,4 +383,3 @@ fn emitter_back_beside_metal() {
         "estimators disagree: {ts:?} (critical {crit:.2})"
     );
 }
-
