@@ -270,7 +270,7 @@ fn text(i: &Info) -> String {
         }
         let _ = writeln!(
             s,
-            "  light             {}: power {} W, selected with p = {:.4}{extra}",
+            "  light             {}: power {} W, power share {:.4}{extra}",
             l.kind,
             watts(l.power),
             l.selection_probability

@@ -157,7 +157,7 @@ pub(crate) fn radiance(
     // A ray that escapes ends the path, after adding the environment (if any).
     loop {
         let Some(hit) = intersect(scene, params, &ray) else {
-            l += beta * escaped_radiance(scene, kind, &ray, prev_delta, prev_pdf);
+            l += beta * escaped_radiance(scene, params, &prev_sp, &ray, prev_delta, prev_pdf);
             break;
         };
         // Same as `scene.mesh.interaction(&ray, &hit)`.
@@ -296,7 +296,8 @@ pub(crate) fn radiance(
 #[inline]
 fn escaped_radiance(
     scene: &Scene,
-    kind: IntegratorKind,
+    params: &PathParams,
+    sp: &ShadingPoint,
     ray: &Ray,
     prev_delta: bool,
     prev_pdf: f32,
@@ -305,12 +306,12 @@ fn escaped_radiance(
         return Vec3::ZERO;
     };
     let wi = ray.dir.normalize_or_zero();
-    let weight = match kind {
+    let weight = match params.kind {
         IntegratorKind::Bsdf => 1.0,
         _ if prev_delta => 1.0,
         IntegratorKind::Nee => 0.0,
         IntegratorKind::Mis => {
-            let light_pdf = scene.light_pdf_environment(wi);
+            let light_pdf = scene.light_pdf_environment(params.light, sp, wi);
             if light_pdf > 0.0 {
                 power_heuristic(1, prev_pdf, 1, light_pdf)
             } else {

@@ -282,3 +282,97 @@ fn estimators_agree_under_an_environment_map_and_mis_wins() {
         "MIS should beat both: bsdf {vb}, nee {vn}, mis {vm}"
     );
 }
+
+/// Every kind of light at once: an emissive quad, a point light, a spot, a
+/// sun (directional) and an environment map, over a floor with two spheres.
+fn every_light_scene() -> Scene {
+    let mut scene = sun_scene();
+    let mut mesh = scene.mesh.clone();
+    quad(
+        &mut mesh,
+        Vec3::new(-1.2, 0.9, -0.5),
+        Vec3::X * 0.2,
+        Vec3::Z * 0.2,
+        2,
+        "lamp",
+    );
+    let mut materials = scene.materials.clone();
+    let mut lamp_material = Material::new("lamp", Bsdf::diffuse(Rgb::splat(0.0)).unwrap());
+    lamp_material.emission = Rgb::new(6.0, 5.0, 4.0);
+    materials.push(lamp_material);
+    let camera = scene.camera;
+    let environment = scene.environment.take();
+    scene = Scene::new(mesh, materials, vec![], camera).unwrap();
+    scene.environment = environment;
+    with_lights(
+        scene,
+        vec![
+            PunctualLight::Point(PointLight {
+                position: Vec3::new(1.0, 0.8, 1.0),
+                intensity: Rgb::splat(0.6),
+            }),
+            PunctualLight::Spot(SpotLight {
+                position: Vec3::new(0.3, 1.5, 0.8),
+                direction: Vec3::new(0.0, -1.0, -0.3).normalize(),
+                intensity: Rgb::new(4.0, 3.0, 2.0),
+                cos_inner: 15f32.to_radians().cos(),
+                cos_outer: 25f32.to_radians().cos(),
+            }),
+            PunctualLight::Directional(DirectionalLight {
+                direction: Vec3::new(0.4, -1.0, 0.2).normalize(),
+                irradiance: Rgb::splat(0.3),
+            }),
+        ],
+    )
+}
+
+/// The top-level choice weighs lights by what they deliver to the point
+/// under `--light-selection bvh` and by power alone under `power` (the
+/// seed's): both must give one image, for NEE and MIS, and the same test
+/// rejects a 3 % bias. The spatial weights must also pay: NEE's variance
+/// with them below NEE's with power selection.
+#[test]
+fn spatial_top_level_selection_agrees_with_power_selection() {
+    use lumis_scene::lights::{LightOptions, LightSelection};
+    let scene = every_light_scene();
+    let seeds = 12;
+    // Each configuration has its own seeds: runs sharing seeds share
+    // numbers, their images are correlated and the Welch t loses power.
+    let runs_with = |kind: IntegratorKind, selection: LightSelection, seed: u64| {
+        (0..seeds)
+            .map(|s| {
+                let mut st = settings(kind, 32, 4, seed + s);
+                st.light = LightOptions {
+                    selection,
+                    ..st.light
+                };
+                block_means(&render_spp(&scene, st, 16), 8)
+            })
+            .collect::<Vec<_>>()
+    };
+    let power_mis = block_stats(&runs_with(IntegratorKind::Mis, LightSelection::Power, 300));
+    let bvh_mis = block_stats(&runs_with(IntegratorKind::Mis, LightSelection::Bvh, 400));
+    let power_nee = block_stats(&runs_with(IntegratorKind::Nee, LightSelection::Power, 500));
+    let bvh_nee = block_stats(&runs_with(IntegratorKind::Nee, LightSelection::Bvh, 600));
+    // 16 blocks × 3 channels × 3 comparisons: with 12 runs each, a Welch t
+    // beyond 6 is far outside any plausible tail (as above).
+    for (name, a, b) in [
+        ("bvh mis vs power mis", &bvh_mis, &power_mis),
+        ("bvh nee vs power mis", &bvh_nee, &power_mis),
+        ("power nee vs power mis", &power_nee, &power_mis),
+    ] {
+        let (t, blk, c) = max_block_t(a, b, 1.0);
+        println!("{name}: max |t| = {t:.2} (block {blk}, channel {c})");
+        assert!(t < 6.0, "{name}: |t| = {t} at block {blk} channel {c}");
+    }
+    let (t, _, _) = max_block_t(&bvh_nee, &power_mis, 1.03);
+    assert!(t > 6.0, "a 3 % bias went unnoticed (|t| = {t})");
+    let var = |s: &[([f64; 3], [f64; 3])]| {
+        s.iter()
+            .map(|(_, se)| se.iter().map(|x| x * x).sum::<f64>())
+            .sum::<f64>()
+    };
+    let (vp, vb) = (var(&power_nee), var(&bvh_nee));
+    println!("variance of block means, nee: power {vp:.3e}, bvh {vb:.3e}");
+    assert!(vb < vp, "spatial weights should pay: power {vp}, bvh {vb}");
+}

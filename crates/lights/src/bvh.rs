@@ -19,6 +19,26 @@
 //! stream seeded by the bits of both `u.x` and `u.y`: each branch is then
 //! taken with its reported probability to f32 rounding at any depth.
 //!
+//! # Far subtrees (truncated descent)
+//! Where a subtree's bounding sphere looks small from the receiver ((r/d)² <
+//! [`TRUNCATE_ANGULAR_SIZE`]), its children's importances differ by little
+//! more than their power: the descent stops there and picks one of the
+//! subtree's lights in proportion to its power Φ, by a binary search in
+//! prefix sums of Φ over the leaves (in f64, with a 53-bit uniform from the
+//! stream, so even a subtree of 2^20 lights is chosen from exactly). It does
+//! so only below the decisions that `sample_reusing` takes from the point's
+//! coordinate (those keep choice and point one stratified sample; on Veach's
+//! scene truncating them too raised relMSE by 58 %): all three descents track
+//! the same reuse condition, which depends only on the path's probabilities. The
+//! probability of a light is then the product of the branch probabilities
+//! down to that subtree times Φ_light/Φ_subtree; `pmf` stops at the same
+//! subtree by the same test. A small emissive sphere of hundreds of
+//! triangles took a dozen levels of two importances each: at (r/d)² < 0.0025
+//! (r/d < 0.05) this cuts the path loop's instructions by 21 % on Veach's
+//! scene and on many-lights, for 8 % more relMSE at equal samples (inside a
+//! sphere the normal cones still tell lit faces from edge-on ones; power
+//! does not). At 0.01: −24 %, +9 % and +12 %.
+//!
 //! # Two-sided emitters
 //! Triangles emit on both sides, so their normal cone is a cone of lines:
 //! when bounds are merged the axis of a two-sided operand may be flipped to
@@ -125,6 +145,9 @@ impl LightBounds {
 
     /// A spot light at `p` along unit `dir`, full intensity inside the cone
     /// of cosine `cos_inner`, none outside `cos_outer` (pbrt-v4 `SpotLight::Bounds`).
+    /// The spread θ_e = θ_outer − θ_inner is kept at least 1e-3 rad: a
+    /// hard-edged spot (inner = outer) would otherwise get θ_e = 0, and
+    /// `importance` (0 where cos θ′ ≤ cos θ_e) would be 0 inside its cone too.
     pub fn spot(p: Vec3, dir: Vec3, phi: f32, cos_inner: f32, cos_outer: f32) -> LightBounds {
         LightBounds {
             lo: p,
@@ -132,7 +155,9 @@ impl LightBounds {
             w: dir,
             phi,
             cos_theta_o: cos_inner,
-            cos_theta_e: (safe_acos(cos_outer) - safe_acos(cos_inner)).cos(),
+            cos_theta_e: (safe_acos(cos_outer) - safe_acos(cos_inner))
+                .max(1e-3)
+                .cos(),
             two_sided: false,
         }
     }
@@ -371,7 +396,20 @@ pub struct LightBvh {
     /// Per light index: the triangle of a triangle light and Φ/A, for the
     /// exact choice between two sibling leaves ([`LightBvh::set_triangles`]).
     triangles: Vec<Option<LeafTriangle>>,
+    /// Per node: the range of its leaves in `leaf_light` (leaves in node
+    /// order, which is depth-first: a subtree's leaves are contiguous).
+    leaf_range: Vec<(u32, u32)>,
+    /// Per leaf in node order: its light index.
+    leaf_light: Vec<u32>,
+    /// Prefix sums of Φ over the leaves in node order (`len + 1` entries).
+    leaf_cdf: Vec<f64>,
+    /// Per light index: its position in `leaf_light` (`u32::MAX` if absent).
+    leaf_of_light: Vec<u32>,
 }
+
+/// (r/d)² of a subtree's bounding sphere below which the descent stops and
+/// chooses among the subtree's lights by power (module docs, "Far subtrees").
+pub const TRUNCATE_ANGULAR_SIZE: f32 = 0.0025;
 
 /// An emitting triangle as the descent's last decision sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -488,6 +526,10 @@ impl LightBvh {
             trail: vec![u64::MAX; num_lights],
             query: Vec::new(),
             triangles: Vec::new(),
+            leaf_range: Vec::new(),
+            leaf_light: Vec::new(),
+            leaf_cdf: Vec::new(),
+            leaf_of_light: vec![u32::MAX; num_lights],
         };
         if items.is_empty() {
             return bvh;
@@ -521,13 +563,83 @@ impl LightBvh {
             .iter()
             .map(|n| QueryBounds::new(&n.bounds))
             .collect();
+        // Leaves in node order, their Φ prefix sums, and each node's range
+        // (a subtree of k leaves spans 2k − 1 nodes from its root).
+        let mut sum = 0.0f64;
+        bvh.leaf_cdf.push(0.0);
+        let mut rank = Vec::with_capacity(bvh.nodes.len());
+        for node in &bvh.nodes {
+            rank.push(bvh.leaf_light.len() as u32);
+            if node.is_leaf {
+                let light = node.child_or_light;
+                if let Some(slot) = bvh.leaf_of_light.get_mut(light as usize) {
+                    *slot = bvh.leaf_light.len() as u32;
+                }
+                bvh.leaf_light.push(light);
+                sum += node.bounds.phi as f64;
+                bvh.leaf_cdf.push(sum);
+            }
+        }
+        let mut size = vec![1u32; bvh.nodes.len()];
+        for i in (0..bvh.nodes.len()).rev() {
+            let node = &bvh.nodes[i];
+            if !node.is_leaf {
+                size[i] = 1 + size[i + 1] + size[node.child_or_light as usize];
+            }
+        }
+        bvh.leaf_range = (0..bvh.nodes.len())
+            .map(|i| (rank[i], rank[i] + size[i].div_ceil(2)))
+            .collect();
         bvh
+    }
+
+    /// The descent stops at interior node `i` for the receiver `p` (module
+    /// docs, "Far subtrees"); `sample`, `sample_reusing` and `pmf` share it.
+    #[inline]
+    fn truncates(&self, i: usize, p: Vec3) -> bool {
+        let q = &self.query[i];
+        q.r2 < TRUNCATE_ANGULAR_SIZE * p.distance_squared(q.centroid)
+    }
+
+    /// The light of node `i`'s leaves for the uniform `u` (53 bits), chosen in
+    /// proportion to Φ, and its probability within the node.
+    #[inline]
+    fn choose_by_power(&self, i: usize, u: f64) -> (u32, f32) {
+        let (lo, hi) = self.leaf_range[i];
+        let (c_lo, c_hi) = (self.leaf_cdf[lo as usize], self.leaf_cdf[hi as usize]);
+        let target = c_lo + u * (c_hi - c_lo);
+        // The first leaf j in [lo, hi) with cdf[j + 1] > target.
+        let cdf = &self.leaf_cdf[lo as usize + 1..=hi as usize];
+        let j = (lo as usize + cdf.partition_point(|&c| c <= target)).min(hi as usize - 1);
+        let q = (self.leaf_cdf[j + 1] - self.leaf_cdf[j]) / (c_hi - c_lo);
+        (self.leaf_light[j], q as f32)
+    }
+
+    /// Probability of `light` within node `i` under [`LightBvh::choose_by_power`].
+    #[inline]
+    fn power_share_in(&self, i: usize, light: u32) -> f32 {
+        let (lo, hi) = self.leaf_range[i];
+        let Some(&j) = self.leaf_of_light.get(light as usize) else {
+            return 0.0;
+        };
+        if j < lo || j >= hi {
+            return 0.0;
+        }
+        let (c_lo, c_hi) = (self.leaf_cdf[lo as usize], self.leaf_cdf[hi as usize]);
+        ((self.leaf_cdf[j as usize + 1] - self.leaf_cdf[j as usize]) / (c_hi - c_lo)) as f32
     }
 
     /// No light in the tree.
     #[inline]
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
+    }
+
+    /// Bounds of every light in the tree (the root's), `None` when empty: what
+    /// a selector above the tree weighs the whole tree by.
+    #[inline]
+    pub fn root_bounds(&self) -> Option<&LightBounds> {
+        self.nodes.first().map(|n| &n.bounds)
     }
 
     /// Select a light for the receiver (`p`, unit normal `n` or ZERO): the
@@ -542,6 +654,9 @@ impl LightBvh {
         let mut uc = u.x;
         let mut pmf = 1.0f32;
         let mut i = 0usize;
+        // Whether `sample_reusing` would still be reusing here: the descent
+        // is truncated only past that point, in all three descents alike.
+        let mut reusable = true;
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
@@ -550,6 +665,13 @@ impl LightBvh {
                 }
                 return None;
             }
+            if !reusable && self.truncates(i, p) {
+                if i == 0 && !(self.query[0].importance(p, n) > 0.0) {
+                    return None;
+                }
+                let (light, q) = self.choose_by_power(i, stream.next_f64());
+                return Some((light, pmf * q));
+            }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
@@ -557,6 +679,7 @@ impl LightBvh {
                 return None;
             }
             let pl = cl / total;
+            reusable &= pmf >= REUSE_MIN_PROBABILITY && pl.min(1.0 - pl) >= REUSE_MIN_PROBABILITY;
             if uc < pl {
                 pmf *= pl;
                 i = l;
@@ -611,6 +734,15 @@ impl LightBvh {
                 }
                 return None;
             }
+            if !reusing && self.truncates(i, p) {
+                // Past reuse: the choice by power takes a 53-bit number from
+                // the stream; `u` is left to the point (a fresh uniform).
+                if i == 0 && !(self.query[0].importance(p, n) > 0.0) {
+                    return None;
+                }
+                let (light, q) = self.choose_by_power(i, stream.next_f64());
+                return Some((light, pmf * q, u));
+            }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
@@ -649,6 +781,7 @@ impl LightBvh {
         let mut bits = trail;
         let mut pmf = 1.0f32;
         let mut i = 0usize;
+        let mut reusable = true; // as in `sample`
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
@@ -657,6 +790,12 @@ impl LightBvh {
                 }
                 return 0.0;
             }
+            if !reusable && self.truncates(i, p) {
+                if i == 0 && !(self.query[0].importance(p, n) > 0.0) {
+                    return 0.0;
+                }
+                return pmf * self.power_share_in(i, light);
+            }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n);
             let total = cl + cr;
@@ -664,6 +803,7 @@ impl LightBvh {
                 return 0.0;
             }
             let pl = cl / total;
+            reusable &= pmf >= REUSE_MIN_PROBABILITY && pl.min(1.0 - pl) >= REUSE_MIN_PROBABILITY;
             if bits & 1 == 0 {
                 pmf *= pl;
                 i = l;
@@ -758,6 +898,16 @@ impl Stream {
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^= z >> 31;
         (z >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    }
+    /// A 53-bit uniform on [0, 1) from the next state.
+    #[inline]
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 }
 

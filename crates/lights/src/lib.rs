@@ -40,7 +40,7 @@ pub mod options;
 pub mod power;
 pub mod punctual;
 
-pub use bvh::{LightBounds, LightBvh};
+pub use bvh::{LightBounds, LightBvh, QueryBounds};
 pub use environment::Environment;
 pub use options::{LightOptions, LightSampling, LightSelection, ParseLightOptionError};
 pub use power::PowerSelector;

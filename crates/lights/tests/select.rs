@@ -324,3 +324,76 @@ fn bvh_build_is_independent_of_thread_count() {
     assert_eq!(digest(3), one);
     assert_eq!(digest(2), one);
 }
+
+/// Far subtrees (bvh.rs, "Far subtrees"): a cluster of 1,500 small lights
+/// 40 units away, whose subtrees the descent does not enter but chooses
+/// among by power, beside 60 lights near the receivers. The pmf still sums
+/// to 1 over all lights, and both descents (with and without reuse) follow
+/// it (chi-square over every light).
+#[test]
+fn truncated_descent_follows_its_pmf() {
+    let (mut mesh, materials) = many_lights(60, 5);
+    let (far, _) = many_lights(1500, 6);
+    let base = mesh.positions.len() as u32;
+    mesh.positions.extend(
+        far.positions
+            .iter()
+            .map(|&p| p * 0.08 + Vec3::new(40.0, 5.0, -3.0)),
+    );
+    mesh.normals.extend(far.normals.iter().copied());
+    mesh.uvs.extend(far.uvs.iter().copied());
+    mesh.triangles.extend(
+        far.triangles
+            .iter()
+            .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+    );
+    // The far lights 300 times brighter: they carry about half the mass.
+    mesh.material.extend(far.material.iter().map(|m| m + 4));
+    mesh.object.extend(far.object.iter().copied());
+    let mut materials = materials;
+    for k in 0..4 {
+        let mut m = materials[k].clone();
+        m.emission *= 300.0;
+        materials.push(m);
+    }
+    let ls = LightSampler::build(&mesh, &materials);
+    let n = ls.lights().len();
+    assert_eq!(n, 1560);
+    let opts = LightOptions {
+        sampling: LightSampling::Area,
+        selection: LightSelection::Bvh,
+    };
+    let sps = points();
+    let alpha = sidak_alpha(ALPHA, 2 * sps.len());
+    for (k, sp) in sps.iter().enumerate() {
+        let pmf: Vec<f64> = (0..n).map(|l| ls.pmf(opts, sp, l as u32) as f64).collect();
+        let total: f64 = pmf.iter().sum();
+        assert!((total - 1.0).abs() < 1e-4, "point {k}: Σpmf = {total}");
+        let far_mass: f64 = pmf[60..].iter().sum();
+        assert!(
+            far_mass > 0.05,
+            "point {k}: the far cluster gets {far_mass}"
+        );
+        for reuse in [false, true] {
+            let samples = 600_000;
+            let mut counts = vec![0.0f64; n];
+            let mut rng = Pcg32::new(41 + k as u64, reuse as u64);
+            for _ in 0..samples {
+                let (u1, u2) = (rng.next_2d(), rng.next_2d());
+                let (l, p) = if reuse {
+                    let (l, p, _) = ls.select_reusing(opts, sp, u1, u2).expect("a light");
+                    (l, p)
+                } else {
+                    ls.select(opts, sp, u1).expect("a light")
+                };
+                let q = pmf[l as usize] as f32;
+                assert!((p - q).abs() <= 1e-5 * q, "light {l}: {p} vs {q}");
+                counts[l as usize] += 1.0;
+            }
+            let expected: Vec<f64> = pmf.iter().map(|p| p * samples as f64).collect();
+            let o = chi2_test(&counts, &expected, 5.0);
+            println!("point {k}, reuse {reuse}: far mass {far_mass:.4} {o:?}");
+            assert!(o.passes(alpha), "point {k}, reuse {reuse}: {o:?}");
+        }
+    }
+}

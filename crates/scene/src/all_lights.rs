@@ -17,14 +17,43 @@
 //! selection"). With triangles only — every scene before punctual lights and
 //! environments — the selector is skipped and the draw is exactly the seed's.
 //!
+//! # Spatial weights (`--light-selection bvh`)
+//! Under BVH selection (the default) the top-level choice also weighs each
+//! entry by what it can deliver to the shading point, on the scale of the
+//! light BVH's importance (pbrt-v4 `LightBounds::Importance`: Φ cos θ′/d² ·
+//! cos θ′_i, which for a point light is 4π × the irradiance it gives the
+//! receiver):
+//! - the triangles: the importance of the triangle BVH's root bounds;
+//! - a point light: Φ = 4π·lum(I) at its position; a spot: the same Φ with
+//!   the cone (θ_o = inner angle, θ_e = outer − inner), which is exactly 0
+//!   where its falloff is 0;
+//! - a directional light: 4π·lum(E)·|cos θ_i|;
+//! - the environment: 4π·π·L̄ = π·∫lum(L) dω (4π × the irradiance of its
+//!   mean radiance on a plane).
+//!
+//! The probability of entry e is then p_e = (1 − ε)·w_e/Σw + ε·Φ_e/ΣΦ with
+//! ε = [`POWER_SHARE`]: the power term keeps every light with power
+//! selectable from everywhere, so the estimator stays unbiased whatever the
+//! weights miss (a spot whose cone the bound cuts too tightly, shading
+//! normals), at a small cost in variance. Where every weight is 0, p_e is
+//! the power share alone. A spot in a Blender room, 4 % of the light's power,
+//! gets about a third of the samples inside its cone and ε·4 % outside it.
+//!
+//! Over [`MAX_SPATIAL_ENTRIES`] entries the weights would cost a pass over
+//! every light per sample; the choice is then by power alone (punctual
+//! lights in the light BVH itself would lift this).
+//!
 //! [`LightSampler`]: crate::LightSampler
 
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
 use lumis_sampling::alias::AliasTable;
 
 use crate::environment::{EnvSample, Environment};
-use crate::lights::{LightOptions, LightSample, LightSampler, ShadingPoint};
+use crate::lights::{
+    LightBounds, LightOptions, LightSample, LightSampler, LightSelection, QueryBounds,
+    ShadingPoint, luminance,
+};
 use crate::punctual_light::{PunctualLight, PunctualSample};
 
 /// One selectable entry.
@@ -50,11 +79,52 @@ pub enum AnyLightSample {
     Environment { sample: EnvSample, select: f32 },
 }
 
-/// The top-level, power-proportional selector (see the module docs).
+/// Share of the top-level choice kept proportional to power under spatial
+/// weights (ε in the module docs).
+pub const POWER_SHARE: f32 = 0.1;
+
+/// Most entries the spatial weights are computed over per sample (module docs).
+pub const MAX_SPATIAL_ENTRIES: usize = 32;
+
+/// What an entry's spatial weight is computed from (module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Shape {
+    /// Triangles, point and spot lights: importance of these bounds.
+    Bounded(QueryBounds),
+    /// A directional light: `scale`·|n·`to_light`|.
+    Directional { to_light: Vec3, scale: f32 },
+    /// The environment: a constant.
+    Environment { weight: f32 },
+}
+
+impl Shape {
+    #[inline]
+    fn weight(&self, sp: &ShadingPoint) -> f32 {
+        let w = match *self {
+            Shape::Bounded(q) => q.importance(sp.p, sp.ns),
+            Shape::Directional { to_light, scale } => {
+                if sp.ns == Vec3::ZERO {
+                    scale
+                } else {
+                    scale * sp.ns.dot(to_light).abs()
+                }
+            }
+            Shape::Environment { weight } => weight,
+        };
+        if w.is_finite() && w > 0.0 { w } else { 0.0 }
+    }
+}
+
+/// The top-level selector (see the module docs).
 #[derive(Clone, Debug, Default)]
 pub struct LightSelector {
     entries: Vec<LightEntry>,
     power: Vec<f64>,
+    /// Per entry: Φ_e/ΣΦ (f32), the power share.
+    share: Vec<f32>,
+    /// Per entry: what its spatial weight comes from; empty when the
+    /// weights are not used (one entry, or over [`MAX_SPATIAL_ENTRIES`]).
+    shape: Vec<Shape>,
     table: Option<AliasTable>,
     p_triangles: f32,
     p_environment: f32,
@@ -105,9 +175,23 @@ impl LightSelector {
         };
         let p_triangles = prob(LightEntry::Triangles);
         let p_environment = prob(LightEntry::Environment);
+        let total: f64 = power.iter().sum();
+        let share: Vec<f32> = power.iter().map(|&p| (p / total) as f32).collect();
+        let spatial = entries.len() > 1 && entries.len() <= MAX_SPATIAL_ENTRIES;
+        let shape = if spatial {
+            entries
+                .iter()
+                .map(|&e| entry_shape(e, triangles, punctual, environment))
+                .collect::<Option<Vec<Shape>>>()
+                .unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         LightSelector {
             entries,
             power,
+            share,
+            shape,
             table,
             p_triangles,
             p_environment,
@@ -120,7 +204,9 @@ impl LightSelector {
         self.table.is_none()
     }
 
-    /// Entries with their selection power (W) and probability.
+    /// Entries with their selection power (W) and their probability under
+    /// power selection (under BVH selection it varies from point to point:
+    /// [`LightSelector::probability`]).
     pub fn entries(&self) -> impl Iterator<Item = (LightEntry, f64, f32)> + '_ {
         self.entries.iter().enumerate().map(|(i, &e)| {
             (
@@ -131,19 +217,119 @@ impl LightSelector {
         })
     }
 
-    /// Probability of choosing the triangles (1 when they are the only light).
+    /// The spatial weights apply to this choice.
     #[inline]
-    pub fn p_triangles(&self) -> f32 {
-        self.p_triangles
+    fn spatial(&self, opts: LightOptions) -> bool {
+        opts.selection == LightSelection::Bvh && !self.shape.is_empty()
     }
 
-    /// Probability of choosing the environment (0 without one).
+    /// Spatial weights of every entry at `sp` into `w`, and their sum.
     #[inline]
-    pub fn p_environment(&self) -> f32 {
-        self.p_environment
+    fn weights(&self, sp: &ShadingPoint, w: &mut [f32; MAX_SPATIAL_ENTRIES]) -> f32 {
+        let mut sum = 0.0;
+        for (wi, shape) in w.iter_mut().zip(&self.shape) {
+            *wi = shape.weight(sp);
+            sum += *wi;
+        }
+        if sum.is_finite() { sum } else { 0.0 }
     }
 
-    /// Draw a light sample from the point `p` (see the module docs for the numbers).
+    /// p_e from the weight `w` of entry `i` and the weights' sum (module docs).
+    #[inline]
+    fn mix(&self, i: usize, w: f32, sum: f32) -> f32 {
+        if sum > 0.0 {
+            (1.0 - POWER_SHARE) * (w / sum) + POWER_SHARE * self.share[i]
+        } else {
+            self.share[i]
+        }
+    }
+
+    /// Probability that the selection from `sp` under `opts` picks `entry`
+    /// (what [`LightSelector::sample`] reports for it; 0 if it is no entry).
+    #[inline]
+    pub fn probability(&self, opts: LightOptions, sp: &ShadingPoint, entry: LightEntry) -> f32 {
+        let Some(i) = self.entries.iter().position(|&e| e == entry) else {
+            return 0.0;
+        };
+        if self.entries.len() == 1 {
+            return 1.0;
+        }
+        if !self.spatial(opts) {
+            return self.table.as_ref().map_or(0.0, |t| t.pdf(i));
+        }
+        let mut w = [0.0; MAX_SPATIAL_ENTRIES];
+        let sum = self.weights(sp, &mut w);
+        self.mix(i, w[i], sum)
+    }
+
+    /// Probability of choosing the triangles from `sp` (1 when they are the only light).
+    #[inline]
+    pub fn p_triangles(&self, opts: LightOptions, sp: &ShadingPoint) -> f32 {
+        if !self.spatial(opts) {
+            return self.p_triangles;
+        }
+        self.probability(opts, sp, LightEntry::Triangles)
+    }
+
+    /// Probability of choosing the environment from `sp` (0 without one).
+    #[inline]
+    pub fn p_environment(&self, opts: LightOptions, sp: &ShadingPoint) -> f32 {
+        if !self.spatial(opts) {
+            return self.p_environment;
+        }
+        self.probability(opts, sp, LightEntry::Environment)
+    }
+
+    /// The entry for the uniform pair (`a`, `b`) and its probability.
+    #[inline]
+    fn choose(&self, opts: LightOptions, sp: &ShadingPoint, a: f32, b: f32) -> (usize, f32) {
+        if !self.spatial(opts) {
+            let table = self
+                .table
+                .as_ref()
+                .expect("a selector with entries has a table");
+            return table.sample_with_pdf(a, b);
+        }
+        let mut w = [0.0; MAX_SPATIAL_ENTRIES];
+        let sum = self.weights(sp, &mut w);
+        // Inversion of the discrete CDF of p_e; the last entry of non-zero
+        // probability takes what rounding leaves above the CDF's top.
+        let n = self.shape.len();
+        let mut cdf = 0.0;
+        let mut last = (0, 0.0);
+        for (i, &wi) in w.iter().enumerate().take(n) {
+            let p = self.mix(i, wi, sum);
+            if p > 0.0 {
+                cdf += p;
+                last = (i, p);
+                if a < cdf {
+                    return last;
+                }
+            }
+        }
+        last
+    }
+
+    /// The entry a light sample from `sp` with these numbers takes, and its
+    /// probability ([`LightSelector::probability`]); `None` without lights.
+    #[inline]
+    pub fn select(
+        &self,
+        opts: LightOptions,
+        sp: &ShadingPoint,
+        u_light: Vec2,
+        u_point: Vec2,
+    ) -> Option<(LightEntry, f32)> {
+        self.table.as_ref()?;
+        if self.entries.len() == 1 {
+            return Some((self.entries[0], 1.0));
+        }
+        let (a, b) = hash_uniforms(u_light, u_point);
+        let (i, p) = self.choose(opts, sp, a, b);
+        Some((self.entries[i], p))
+    }
+
+    /// Draw a light sample from the point `sp` (see the module docs for the numbers).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn sample(
@@ -157,14 +343,8 @@ impl LightSelector {
         u_light: Vec2,
         u_point: Vec2,
     ) -> Option<AnyLightSample> {
-        let table = self.table.as_ref()?;
-        let (i, select) = if self.entries.len() == 1 {
-            (0, 1.0)
-        } else {
-            let (a, b) = hash_uniforms(u_light, u_point);
-            table.sample_with_pdf(a, b)
-        };
-        match self.entries[i] {
+        let (entry, select) = self.select(opts, sp, u_light, u_point)?;
+        match entry {
             LightEntry::Triangles => triangles
                 .sample(opts, mesh, sp, u_light, u_point)
                 .map(|sample| AnyLightSample::Triangle { sample, select }),
@@ -177,6 +357,40 @@ impl LightSelector {
                 .map(|sample| AnyLightSample::Environment { sample, select }),
         }
     }
+}
+
+/// The spatial-weight source of one entry (module docs); `None` if the
+/// entry has none (the selector then keeps power selection).
+fn entry_shape(
+    entry: LightEntry,
+    triangles: &LightSampler,
+    punctual: &[PunctualLight],
+    environment: Option<&Environment>,
+) -> Option<Shape> {
+    use std::f32::consts::PI;
+    Some(match entry {
+        LightEntry::Triangles => Shape::Bounded(QueryBounds::new(triangles.bvh().root_bounds()?)),
+        LightEntry::Punctual(k) => match punctual.get(k as usize)? {
+            PunctualLight::Point(l) => Shape::Bounded(QueryBounds::new(&LightBounds::point(
+                l.position,
+                4.0 * PI * luminance(l.intensity),
+            ))),
+            PunctualLight::Spot(l) => Shape::Bounded(QueryBounds::new(&LightBounds::spot(
+                l.position,
+                l.direction,
+                4.0 * PI * luminance(l.intensity),
+                l.cos_inner,
+                l.cos_outer,
+            ))),
+            PunctualLight::Directional(l) => Shape::Directional {
+                to_light: -l.direction,
+                scale: 4.0 * PI * luminance(l.irradiance),
+            },
+        },
+        LightEntry::Environment => Shape::Environment {
+            weight: PI * environment?.luminance_integral() as f32,
+        },
+    })
 }
 
 /// Two uniforms in [0, 1) from a hash of the four numbers' bits (SplitMix64's

@@ -56,7 +56,7 @@ pub mod punctual_light;
 mod shading;
 pub mod texture;
 
-pub use all_lights::{AnyLightSample, LightEntry, LightSelector};
+pub use all_lights::{AnyLightSample, LightEntry, LightSelector, POWER_SHARE};
 pub use camera::Camera;
 pub use environment::{EnvSample, Environment};
 pub use envmap::{EnvOptions, EnvSource};
@@ -274,15 +274,15 @@ impl Scene {
     ) -> f32 {
         self.lights
             .pdf_triangle_hit(opts, &self.mesh, sp, prim, p_hit)
-            * self.light_selector.p_triangles()
+            * self.light_selector.p_triangles(opts, sp)
     }
 
     /// Solid-angle density with which [`Scene::sample_light`] picks the
-    /// environment direction `wi` (selection included; 0 without one).
+    /// environment direction `wi` from `sp` (selection included; 0 without one).
     #[inline]
-    pub fn light_pdf_environment(&self, wi: Vec3) -> f32 {
+    pub fn light_pdf_environment(&self, opts: LightOptions, sp: &ShadingPoint, wi: Vec3) -> f32 {
         match &self.environment {
-            Some(env) => env.pdf(wi) * self.light_selector.p_environment(),
+            Some(env) => env.pdf(wi) * self.light_selector.p_environment(opts, sp),
             None => 0.0,
         }
     }

@@ -205,3 +205,111 @@ fn no_emitter_no_sample() {
     );
     assert_eq!(s.lights.pdf_area(0), 0.0);
 }
+
+/// The top-level choice among triangles, punctual lights and the
+/// environment: under BVH selection its frequencies at a shading point
+/// follow the probabilities it reports there (chi-square), the
+/// probabilities sum to 1 and never fall below ε × the power share; under
+/// power selection they are the power shares everywhere.
+#[test]
+fn top_level_selection_follows_its_probabilities() {
+    use lumis_scene::lights::{LightOptions, LightSelection, ShadingPoint};
+    use lumis_scene::punctual_light::{DirectionalLight, PointLight, SpotLight};
+    use lumis_scene::{Environment, LightEntry, PunctualLight};
+    let mut s = scene();
+    s.punctual = vec![
+        PunctualLight::Point(PointLight {
+            position: Vec3::new(1.0, 5.0, 1.0),
+            intensity: Vec3::splat(3.0),
+        }),
+        PunctualLight::Spot(SpotLight {
+            position: Vec3::new(2.0, 6.0, 2.0),
+            direction: Vec3::NEG_Y,
+            intensity: Vec3::splat(40.0),
+            cos_inner: 10f32.to_radians().cos(),
+            cos_outer: 20f32.to_radians().cos(),
+        }),
+        PunctualLight::Directional(DirectionalLight {
+            direction: Vec3::new(0.3, -1.0, 0.1).normalize(),
+            irradiance: Vec3::splat(0.5),
+        }),
+    ];
+    s.set_environment(Some(Environment::constant(Vec3::splat(0.05))));
+    let entries: Vec<LightEntry> = s.light_selector.entries().map(|(e, _, _)| e).collect();
+    assert_eq!(entries.len(), 5);
+    let total: f64 = s.light_selector.entries().map(|(_, p, _)| p).sum();
+    let bvh = LightOptions::default();
+    assert_eq!(bvh.selection, LightSelection::Bvh);
+    let power = LightOptions {
+        selection: LightSelection::Power,
+        ..bvh
+    };
+    // Under the spot, beside the point light, far away, and with no normal.
+    let points = [
+        ShadingPoint {
+            n: Vec3::Y,
+            ns: Vec3::Y,
+            ..ShadingPoint::at(Vec3::new(2.2, 0.0, 1.9))
+        },
+        ShadingPoint {
+            n: Vec3::X,
+            ns: Vec3::X,
+            ..ShadingPoint::at(Vec3::new(0.8, 4.9, 1.1))
+        },
+        ShadingPoint {
+            n: Vec3::Z,
+            ns: Vec3::Z,
+            ..ShadingPoint::at(Vec3::new(-30.0, 1.0, 25.0))
+        },
+        ShadingPoint::at(Vec3::new(3.0, 2.0, 3.0)),
+    ];
+    let alpha = sidak_alpha(ALPHA, points.len());
+    let n = 40_000;
+    let mut spot_under = 0.0;
+    for (k, sp) in points.iter().enumerate() {
+        let probs: Vec<f32> = entries
+            .iter()
+            .map(|&e| s.light_selector.probability(bvh, sp, e))
+            .collect();
+        let sum: f32 = probs.iter().sum();
+        assert!(
+            (sum - 1.0).abs() < 1e-5,
+            "point {k}: probabilities sum to {sum}"
+        );
+        for (i, (_, pw, p_power)) in s.light_selector.entries().enumerate() {
+            let floor = lumis_scene::POWER_SHARE as f64 * pw / total;
+            assert!(
+                probs[i] as f64 >= floor * (1.0 - 1e-5),
+                "point {k}, entry {i}: {probs:?}"
+            );
+            assert_eq!(s.light_selector.probability(power, sp, entries[i]), p_power);
+        }
+        if k == 0 {
+            spot_under = probs[entries
+                .iter()
+                .position(|&e| e == LightEntry::Punctual(1))
+                .unwrap()];
+        }
+        let mut rng = Pcg32::new(7, k as u64);
+        let mut counts = vec![0.0; entries.len()];
+        for _ in 0..n {
+            let u1 = Vec2::new(rng.next_f32(), rng.next_f32());
+            let u2 = Vec2::new(rng.next_f32(), rng.next_f32());
+            let (e, p) = s.light_selector.select(bvh, sp, u1, u2).unwrap();
+            let i = entries.iter().position(|&x| x == e).unwrap();
+            assert_eq!(p, probs[i], "point {k}: reported probability of entry {i}");
+            counts[i] += 1.0;
+        }
+        let expected: Vec<f64> = probs.iter().map(|&p| p as f64 * n as f64).collect();
+        let out = chi2_test(&counts, &expected, 5.0);
+        assert!(
+            out.p_value > alpha,
+            "point {k}: frequencies {counts:?} against {expected:?} (p = {})",
+            out.p_value
+        );
+    }
+    // The spot gets far more than its 5 % power share where it shines (0.41).
+    let share = s.light_selector.entries().nth(2).unwrap().2;
+    println!("spot under its cone: {spot_under:.3}, power share {share:.4}");
+    assert!(spot_under > 5.0 * share, "{spot_under} vs {share}");
+}
