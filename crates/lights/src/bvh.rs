@@ -595,6 +595,8 @@ impl LightBvh {
 
     /// The descent stops at interior node `i` for the receiver `p` (module
     /// docs, "Far subtrees"); `sample`, `sample_reusing` and `pmf` share it.
+    /// Never asked at the root: its decision always reuses, so a truncated
+    /// node was chosen with non-zero probability and has lights that matter.
     #[inline]
     fn truncates(&self, i: usize, p: Vec3) -> bool {
         let q = &self.query[i];
@@ -611,8 +613,15 @@ impl LightBvh {
         // The first leaf j in [lo, hi) with cdf[j + 1] > target.
         let cdf = &self.leaf_cdf[lo as usize + 1..=hi as usize];
         let j = (lo as usize + cdf.partition_point(|&c| c <= target)).min(hi as usize - 1);
-        let q = (self.leaf_cdf[j + 1] - self.leaf_cdf[j]) / (c_hi - c_lo);
-        (self.leaf_light[j], q as f32)
+        (self.leaf_light[j], self.leaf_share(i, j))
+    }
+
+    /// Φ of the leaf at position `j` over Φ of node `i` (`j` in its range).
+    #[inline]
+    fn leaf_share(&self, i: usize, j: usize) -> f32 {
+        let (lo, hi) = self.leaf_range[i];
+        let node = self.leaf_cdf[hi as usize] - self.leaf_cdf[lo as usize];
+        ((self.leaf_cdf[j + 1] - self.leaf_cdf[j]) / node) as f32
     }
 
     /// Probability of `light` within node `i` under [`LightBvh::choose_by_power`].
@@ -625,8 +634,7 @@ impl LightBvh {
         if j < lo || j >= hi {
             return 0.0;
         }
-        let (c_lo, c_hi) = (self.leaf_cdf[lo as usize], self.leaf_cdf[hi as usize]);
-        ((self.leaf_cdf[j as usize + 1] - self.leaf_cdf[j as usize]) / (c_hi - c_lo)) as f32
+        self.leaf_share(i, j as usize)
     }
 
     /// No light in the tree.
@@ -666,9 +674,6 @@ impl LightBvh {
                 return None;
             }
             if !reusable && self.truncates(i, p) {
-                if i == 0 && !(self.query[0].importance(p, n) > 0.0) {
-                    return None;
-                }
                 let (light, q) = self.choose_by_power(i, stream.next_f64());
                 return Some((light, pmf * q));
             }
@@ -737,9 +742,6 @@ impl LightBvh {
             if !reusing && self.truncates(i, p) {
                 // Past reuse: the choice by power takes a 53-bit number from
                 // the stream; `u` is left to the point (a fresh uniform).
-                if i == 0 && !(self.query[0].importance(p, n) > 0.0) {
-                    return None;
-                }
                 let (light, q) = self.choose_by_power(i, stream.next_f64());
                 return Some((light, pmf * q, u));
             }
@@ -791,9 +793,6 @@ impl LightBvh {
                 return 0.0;
             }
             if !reusable && self.truncates(i, p) {
-                if i == 0 && !(self.query[0].importance(p, n) > 0.0) {
-                    return 0.0;
-                }
                 return pmf * self.power_share_in(i, light);
             }
             let (l, r) = (i + 1, node.child_or_light as usize);

@@ -120,14 +120,14 @@ impl Shape {
 pub struct LightSelector {
     entries: Vec<LightEntry>,
     power: Vec<f64>,
-    /// Per entry: Φ_e/ΣΦ (f32), the power share.
-    share: Vec<f32>,
     /// Per entry: what its spatial weight comes from; empty when the
     /// weights are not used (one entry, or over [`MAX_SPATIAL_ENTRIES`]).
     shape: Vec<Shape>,
+    /// Power selection over the entries; its `pdf(i)` is entry i's power share.
     table: Option<AliasTable>,
-    p_triangles: f32,
-    p_environment: f32,
+    /// Positions of the triangles' and the environment's entries.
+    triangles_at: Option<usize>,
+    environment_at: Option<usize>,
 }
 
 impl LightSelector {
@@ -164,19 +164,9 @@ impl LightSelector {
         } else {
             AliasTable::new(&power).ok()
         };
-        let prob = |e: LightEntry| -> f32 {
-            match &table {
-                Some(t) => entries
-                    .iter()
-                    .position(|&x| x == e)
-                    .map_or(0.0, |i| t.pdf(i)),
-                None => 0.0,
-            }
-        };
-        let p_triangles = prob(LightEntry::Triangles);
-        let p_environment = prob(LightEntry::Environment);
-        let total: f64 = power.iter().sum();
-        let share: Vec<f32> = power.iter().map(|&p| (p / total) as f32).collect();
+        let at = |e: LightEntry| entries.iter().position(|&x| x == e);
+        let (triangles_at, environment_at) =
+            (at(LightEntry::Triangles), at(LightEntry::Environment));
         let spatial = entries.len() > 1 && entries.len() <= MAX_SPATIAL_ENTRIES;
         let shape = if spatial {
             entries
@@ -190,11 +180,10 @@ impl LightSelector {
         LightSelector {
             entries,
             power,
-            share,
             shape,
             table,
-            p_triangles,
-            p_environment,
+            triangles_at,
+            environment_at,
         }
     }
 
@@ -208,13 +197,10 @@ impl LightSelector {
     /// power selection (under BVH selection it varies from point to point:
     /// [`LightSelector::probability`]).
     pub fn entries(&self) -> impl Iterator<Item = (LightEntry, f64, f32)> + '_ {
-        self.entries.iter().enumerate().map(|(i, &e)| {
-            (
-                e,
-                self.power[i],
-                self.table.as_ref().map_or(0.0, |t| t.pdf(i)),
-            )
-        })
+        self.entries
+            .iter()
+            .enumerate()
+            .map(|(i, &e)| (e, self.power[i], self.power_share(i)))
     }
 
     /// The spatial weights apply to this choice.
@@ -234,13 +220,19 @@ impl LightSelector {
         if sum.is_finite() { sum } else { 0.0 }
     }
 
+    /// Entry `i`'s share of the power (its probability under power selection).
+    #[inline]
+    fn power_share(&self, i: usize) -> f32 {
+        self.table.as_ref().map_or(0.0, |t| t.pdf(i))
+    }
+
     /// p_e from the weight `w` of entry `i` and the weights' sum (module docs).
     #[inline]
     fn mix(&self, i: usize, w: f32, sum: f32) -> f32 {
         if sum > 0.0 {
-            (1.0 - POWER_SHARE) * (w / sum) + POWER_SHARE * self.share[i]
+            (1.0 - POWER_SHARE) * (w / sum) + POWER_SHARE * self.power_share(i)
         } else {
-            self.share[i]
+            self.power_share(i)
         }
     }
 
@@ -248,14 +240,20 @@ impl LightSelector {
     /// (what [`LightSelector::sample`] reports for it; 0 if it is no entry).
     #[inline]
     pub fn probability(&self, opts: LightOptions, sp: &ShadingPoint, entry: LightEntry) -> f32 {
-        let Some(i) = self.entries.iter().position(|&e| e == entry) else {
-            return 0.0;
-        };
+        self.entries
+            .iter()
+            .position(|&e| e == entry)
+            .map_or(0.0, |i| self.probability_of(opts, sp, i))
+    }
+
+    /// [`LightSelector::probability`] of the entry at position `i`.
+    #[inline]
+    fn probability_of(&self, opts: LightOptions, sp: &ShadingPoint, i: usize) -> f32 {
         if self.entries.len() == 1 {
             return 1.0;
         }
         if !self.spatial(opts) {
-            return self.table.as_ref().map_or(0.0, |t| t.pdf(i));
+            return self.power_share(i);
         }
         let mut w = [0.0; MAX_SPATIAL_ENTRIES];
         let sum = self.weights(sp, &mut w);
@@ -265,19 +263,15 @@ impl LightSelector {
     /// Probability of choosing the triangles from `sp` (1 when they are the only light).
     #[inline]
     pub fn p_triangles(&self, opts: LightOptions, sp: &ShadingPoint) -> f32 {
-        if !self.spatial(opts) {
-            return self.p_triangles;
-        }
-        self.probability(opts, sp, LightEntry::Triangles)
+        self.triangles_at
+            .map_or(0.0, |i| self.probability_of(opts, sp, i))
     }
 
     /// Probability of choosing the environment from `sp` (0 without one).
     #[inline]
     pub fn p_environment(&self, opts: LightOptions, sp: &ShadingPoint) -> f32 {
-        if !self.spatial(opts) {
-            return self.p_environment;
-        }
-        self.probability(opts, sp, LightEntry::Environment)
+        self.environment_at
+            .map_or(0.0, |i| self.probability_of(opts, sp, i))
     }
 
     /// The entry for the uniform pair (`a`, `b`) and its probability.
