@@ -12,6 +12,7 @@
 //! | `cornell-small-light` | Cornell box (±1), two blocks, 0.2 × 0.2 ceiling light |
 //! | `cornell-glass` | the same box and light with a glass sphere (IOR 1.5) and a diffuse one |
 //! | `large-light` | no walls: a floor, two spheres and a block under a 2 × 2 lamp, 100× the area and 1/100 the radiance of the small light, 0.5 above the floor |
+//! | `huge-lamp` | the issue-13 counter-case of the seed: a floor, a diffuse sphere and a block under an 8 × 8 lamp 0.6 above the floor (the large light's radiance), which fills nearly all of the sky of the floor; diffuse only, so that it measures light sampling and nothing else |
 //! | `veach-mis` | Veach's MIS test: four conductor plates (α = 0.005, 0.02, 0.08, 0.25) and four spherical emitters (r = 0.9, 0.3, 0.1, 0.0333) of equal power |
 //! | `many-lights` | an open room lit by 300 small spherical emitters whose powers span four decades |
 //! | `default` | Cornell box with a rough gold sphere, a glass sphere and the standard-size light |
@@ -538,6 +539,56 @@ fn large_light() -> Doc {
     d
 }
 
+/// The seed's counter-case at its most extreme: seen from the floor, the
+/// lamp fills nearly the whole upper hemisphere (form factor 0.97 under its
+/// middle), so that BSDF sampling finds it with almost every ray, while the
+/// seed's area sampling spends most of its samples on far, grazing parts of
+/// the lamp. Everything is diffuse: the glossy sphere of `large-light`,
+/// where NEE loses to BSDF sampling whatever the light sampler, is left out.
+fn huge_lamp() -> Doc {
+    let mut d = Doc::default();
+    d.camera(Vec3::new(0.0, 0.45, 2.6), Vec3::new(0.0, 0.12, 0.0), 40.0);
+    d.object(
+        "floor",
+        &Geo::quad(Vec3::new(-1.5, 0.0, 1.5), Vec3::X * 3.0, Vec3::NEG_Z * 3.0),
+        &Mat::Diffuse(WHITE),
+    );
+    let g = Geo::quad(Vec3::new(-4.0, 0.6, -4.0), Vec3::X * 8.0, Vec3::Z * 8.0);
+    d.object("lamp", &g, &Mat::Emitter(small_le() / 100.0));
+    let s = Geo::sphere(32, 64);
+    let acc = d.geometry(&s);
+    d.instance(
+        "red sphere",
+        &s,
+        acc,
+        &Mat::Diffuse(RED),
+        Vec3::new(-0.45, 0.15, 0.0),
+        Quat::IDENTITY,
+        0.15,
+    );
+    d.instance(
+        "white sphere",
+        &s,
+        acc,
+        &Mat::Diffuse(WHITE),
+        Vec3::new(0.4, 0.15, 0.1),
+        Quat::IDENTITY,
+        0.15,
+    );
+    let b = Geo::cuboid(Vec3::new(0.12, 0.12, 0.12));
+    let acc = d.geometry(&b);
+    d.instance(
+        "block",
+        &b,
+        acc,
+        &Mat::Diffuse(GREEN),
+        Vec3::new(0.0, 0.12, -0.45),
+        Quat::from_rotation_y(0.5),
+        1.0,
+    );
+    d
+}
+
 fn veach_mis() -> Doc {
     let mut d = Doc::default();
     let cam = Vec3::new(0.0, 2.0, 15.0);
@@ -812,7 +863,7 @@ fn write_sun_sky(out: &Path) -> anyhow::Result<PathBuf> {
 pub fn run(out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     type Entry = (&'static str, fn() -> Doc, &'static str);
-    let scenes: [Entry; 6] = [
+    let scenes: [Entry; 7] = [
         (
             "cornell-small-light",
             cornell_small_light,
@@ -827,6 +878,11 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
             "large-light",
             large_light,
             "No walls; a lamp 100x larger and 100x dimmer than the small light",
+        ),
+        (
+            "huge-lamp",
+            huge_lamp,
+            "Diffuse floor, sphere and block under an 8 x 8 lamp 0.6 above the floor",
         ),
         (
             "veach-mis",

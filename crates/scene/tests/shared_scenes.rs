@@ -163,6 +163,7 @@ fn generated_scenes_load() {
         "cornell-small-light",
         "cornell-glass",
         "large-light",
+        "huge-lamp",
         "veach-mis",
         "many-lights",
         "default",
