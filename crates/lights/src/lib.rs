@@ -1,6 +1,9 @@
-//! Lights for lumis: the kinds of light ([`Light`]), their selection
+//! Emissive-triangle lights for lumis ([`Light`]), their selection
 //! ([`LightSampler`]: the seed's power alias tables or a light BVH) and the
 //! sampling of a light from a shading point, each beside its density.
+//! Punctual lights and the environment are `lumis-scene`'s
+//! (`all_lights::LightEntry`), whose one selector chooses among them and
+//! this crate's triangles (as one entry).
 //!
 //! Layering: `lumis-sampling` ← `lumis-geometry`, `lumis-materials` ←
 //! **`lumis-lights`** ← `lumis-scene` ← `lumis-integrators`.
@@ -35,16 +38,12 @@ use lumis_sampling::spherical_triangle::{
 use lumis_sampling::triangle::sample_triangle;
 
 pub mod bvh;
-pub mod environment;
 pub mod options;
 pub mod power;
-pub mod punctual;
 
 pub use bvh::{LightBounds, LightBvh, QueryBounds};
-pub use environment::Environment;
 pub use options::{LightOptions, LightSampling, LightSelection, ParseLightOptionError};
 pub use power::PowerSelector;
-pub use punctual::{DirectionalLight, PointLight, SpotLight};
 
 /// Rec. 709 luminance of a linear RGB colour.
 #[inline]
@@ -64,7 +63,8 @@ pub fn triangle_power(area: f32, le: Rgb) -> f64 {
     }
 }
 
-/// One light: plain data, matched in hot paths.
+/// One light of this crate: plain data, matched in hot paths. Only
+/// emissive triangles: lumis-scene's `all_lights` holds the other kinds.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Light {
     /// An emissive triangle of the mesh (its radiance is its material's emission).
@@ -72,31 +72,6 @@ pub enum Light {
         /// Triangle index in the mesh.
         prim: u32,
     },
-    /// Point light (see [`punctual`]).
-    Point(PointLight),
-    /// Spot light (see [`punctual`]).
-    Spot(SpotLight),
-    /// Directional light (see [`punctual`]).
-    Directional(DirectionalLight),
-    /// The environment (at most one; see [`environment`]).
-    Environment(Environment),
-}
-
-impl Light {
-    /// Dirac-delta light: only light sampling can reach it.
-    #[inline]
-    pub fn is_delta(&self) -> bool {
-        matches!(
-            self,
-            Light::Point(_) | Light::Spot(_) | Light::Directional(_)
-        )
-    }
-
-    /// At infinite distance (directional, environment).
-    #[inline]
-    pub fn is_infinite(&self) -> bool {
-        matches!(self, Light::Directional(_) | Light::Environment(_))
-    }
 }
 
 /// The point a light is sampled from.
@@ -184,10 +159,8 @@ pub struct LightSampler {
     /// Per triangle of the mesh: its light index, `u32::MAX` for non-emitters.
     light_of_prim: Vec<u32>,
     power_sel: PowerSelector,
-    /// Light BVH over the finite lights.
+    /// Light BVH over the lights.
     bvh: LightBvh,
-    /// Infinite lights (directional, environment), selected beside the tree.
-    infinite: Vec<u32>,
     num_emissive_triangles: usize,
 }
 
@@ -285,12 +258,11 @@ impl LightSampler {
             .lights
             .iter()
             .enumerate()
-            .filter_map(|(i, l)| match *l {
-                Light::Triangle { prim } => Some((
+            .map(|(i, &Light::Triangle { prim })| {
+                (
                     i as u32,
                     LightBounds::triangle(mesh.vertices(prim), s.normal[i], s.power[i] as f32),
-                )),
-                _ => None,
+                )
             })
             .collect();
         s.bvh = LightBvh::build(&items, s.lights.len());
@@ -298,24 +270,21 @@ impl LightSampler {
             s.lights
                 .iter()
                 .enumerate()
-                .map(|(i, l)| match *l {
-                    Light::Triangle { prim } => Some((
+                .map(|(i, &Light::Triangle { prim })| {
+                    Some((
                         mesh.vertices(prim),
                         (s.power[i] / mesh.area(prim) as f64) as f32,
-                    )),
-                    _ => None,
+                    ))
                 })
                 .collect(),
         );
         s.pdf_area = vec![0.0; s.lights.len()];
-        for (i, l) in s.lights.iter().enumerate() {
-            if let Light::Triangle { prim } = *l {
-                let pmf = s.power_sel.pmf(i as u32);
-                if pmf > 0.0 {
-                    let pdf = pmf / mesh.area(prim) as f64;
-                    s.pdf_area[i] = if pdf.is_finite() { pdf as f32 } else { 0.0 };
-                    s.num_emissive_triangles += 1;
-                }
+        for (i, &Light::Triangle { prim }) in s.lights.iter().enumerate() {
+            let pmf = s.power_sel.pmf(i as u32);
+            if pmf > 0.0 {
+                let pdf = pmf / mesh.area(prim) as f64;
+                s.pdf_area[i] = if pdf.is_finite() { pdf as f32 } else { 0.0 };
+                s.num_emissive_triangles += 1;
             }
         }
         s
@@ -342,27 +311,6 @@ impl LightSampler {
         }
     }
 
-    /// The environment light, if any.
-    #[inline]
-    pub fn environment(&self) -> Option<&Environment> {
-        self.lights.iter().find_map(|l| match l {
-            Light::Environment(e) => Some(e),
-            _ => None,
-        })
-    }
-
-    /// Probability of choosing an infinite light in BVH selection
-    /// (pbrt-v4: each infinite light weighs as much as the whole tree).
-    #[inline]
-    fn p_infinite(&self) -> f32 {
-        let k = self.infinite.len() as f32;
-        if k == 0.0 {
-            0.0
-        } else {
-            k / (k + if self.bvh.is_empty() { 0.0 } else { 1.0 })
-        }
-    }
-
     /// Select a light for `sp`: (light index, probability).
     #[inline]
     pub fn select(&self, opts: LightOptions, sp: &ShadingPoint, u: Vec2) -> Option<(u32, f32)> {
@@ -371,18 +319,7 @@ impl LightSampler {
                 let l = self.power_sel.sample(u)?;
                 Some((l, self.power_sel.pmf(l) as f32))
             }
-            LightSelection::Bvh => {
-                let p_inf = self.p_infinite();
-                if p_inf > 0.0 && u.y < p_inf {
-                    // Infinite lights: uniform among them (u.y rescaled; a
-                    // handful of lights, so the lost bits do not matter).
-                    let k = self.infinite.len();
-                    let i = ((u.y / p_inf * k as f32) as usize).min(k - 1);
-                    return Some((self.infinite[i], p_inf / k as f32));
-                }
-                let (l, pmf) = self.bvh.sample(sp.p, sp.ns, u)?;
-                Some((l, pmf * (1.0 - p_inf)))
-            }
+            LightSelection::Bvh => self.bvh.sample(sp.p, sp.ns, u),
         }
     }
 
@@ -390,7 +327,7 @@ impl LightSampler {
     /// but under BVH selection the descent starts from the point sample's
     /// `u_pt.y` ([`LightBvh::sample_reusing`]), which comes back rescaled, so
     /// that choice and point form one stratified 2D sample. Power selection
-    /// (the seed's method) and the infinite lights keep `select` exactly.
+    /// (the seed's method) keeps `select` exactly.
     #[inline]
     pub fn select_reusing(
         &self,
@@ -400,11 +337,8 @@ impl LightSampler {
         u_pt: Vec2,
     ) -> Option<(u32, f32, Vec2)> {
         if opts.selection == LightSelection::Bvh {
-            let p_inf = self.p_infinite();
-            if !(p_inf > 0.0 && u_sel.y < p_inf) {
-                let (l, pmf, y) = self.bvh.sample_reusing(sp.p, sp.ns, u_sel, u_pt.y)?;
-                return Some((l, pmf * (1.0 - p_inf), Vec2::new(u_pt.x, y)));
-            }
+            let (l, pmf, y) = self.bvh.sample_reusing(sp.p, sp.ns, u_sel, u_pt.y)?;
+            return Some((l, pmf, Vec2::new(u_pt.x, y)));
         }
         let (l, pmf) = self.select(opts, sp, u_sel)?;
         Some((l, pmf, u_pt))
@@ -416,17 +350,7 @@ impl LightSampler {
     pub fn pmf(&self, opts: LightOptions, sp: &ShadingPoint, light: u32) -> f32 {
         match opts.selection {
             LightSelection::Power => self.power_sel.pmf(light) as f32,
-            LightSelection::Bvh => {
-                let p_inf = self.p_infinite();
-                if self
-                    .lights
-                    .get(light as usize)
-                    .is_some_and(Light::is_infinite)
-                {
-                    return p_inf / self.infinite.len() as f32;
-                }
-                self.bvh.pmf(sp.p, sp.ns, light) * (1.0 - p_inf)
-            }
+            LightSelection::Bvh => self.bvh.pmf(sp.p, sp.ns, light),
         }
     }
 
@@ -452,13 +376,8 @@ impl LightSampler {
         if !(pmf > 0.0) {
             return None;
         }
-        match self.lights.get(light as usize)? {
-            &Light::Triangle { prim } => {
-                self.sample_triangle(opts, mesh, sp, light, prim, pmf, u_pt)
-            }
-            // Filled by issue 14 (envpunct).
-            _ => None,
-        }
+        let &Light::Triangle { prim } = self.lights.get(light as usize)?;
+        self.sample_triangle(opts, mesh, sp, light, prim, pmf, u_pt)
     }
 
     /// Solid-angle density of direction `wi` towards triangle `v` (solid
@@ -719,13 +638,6 @@ impl LightSampler {
         if pdf.is_nan() { 0.0 } else { pdf }
     }
 
-    /// Solid-angle density of the environment for direction `wi` from `sp`,
-    /// selection included (0 without environment).
-    #[inline]
-    pub fn pdf_environment(&self, _opts: LightOptions, _sp: &ShadingPoint, _wi: Vec3) -> f32 {
-        0.0 // filled by issue 14 (envpunct)
-    }
-
     /// The seed's sample: a triangle by power (`u_light.x` the object,
     /// `u_light.y` the triangle), a uniform point on it by `u_point`.
     /// `pdf_area` equals [`LightSampler::pdf_area`]`(prim)`.
@@ -737,9 +649,7 @@ impl LightSampler {
         u_point: Vec2,
     ) -> Option<AreaSample> {
         let light = self.power_sel.sample(u_light)?;
-        let Light::Triangle { prim } = *self.lights.get(light as usize)? else {
-            return None;
-        };
+        let Light::Triangle { prim } = *self.lights.get(light as usize)?;
         if prim as usize >= mesh.triangles.len() {
             return None;
         }
