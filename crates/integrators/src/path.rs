@@ -227,7 +227,8 @@ pub(crate) fn radiance(
             p: si.p,
             p_error: si.p_error,
             n: ng_f,
-            ns,
+            // Turned to wo's side, the one `sample_light` counts light on.
+            ns: if wo_local.z >= 0.0 { ns } else { -ns },
             cos_warp: !bsdf.is_delta(),
         };
         if use_light_sampling && !bsdf.is_delta() {

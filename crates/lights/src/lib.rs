@@ -29,7 +29,7 @@ use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
 use lumis_materials::{Material, Rgb};
 use lumis_sampling::projected_triangle::{
-    cosine_in_triangle_pdf, projected_solid_angle, sample_cosine_in_triangle, triangle_above_plane,
+    CosineSectors, cosine_in_triangle_pdf, sample_cosine_in_triangle, triangle_above_plane,
 };
 use lumis_sampling::spherical_triangle::{
     bilinear_pdf, cosine_warp_weights, invert_spherical_triangle_sample, sample_bilinear,
@@ -83,7 +83,11 @@ pub struct ShadingPoint {
     pub p_error: Vec3,
     /// Unit geometric normal, or `Vec3::ZERO` for "no surface".
     pub n: Vec3,
-    /// Unit shading normal (any side), or `Vec3::ZERO`.
+    /// Unit shading normal, or `Vec3::ZERO`. With `cos_warp` it must point
+    /// to the side light can reach the receiver from (wo's side:
+    /// lumis-integrators counts a light sample on the other side as 0): a
+    /// triangle that crosses the receiver's plane is sampled on that side
+    /// only (see [`MIN_CLIPPED_COSINE_FORM_FACTOR`]).
     pub ns: Vec3,
     /// The receiver is not a delta surface: the cosine warp may be used.
     pub cos_warp: bool,
@@ -183,6 +187,15 @@ pub const MIN_PLANE_DISTANCE: f32 = 1e-2;
 /// it), while cosine directions hit the triangle often enough. Measured on
 /// the large-light scene: see the note of issue 13.
 pub const MIN_COSINE_FORM_FACTOR: f32 = 0.2;
+/// [`MIN_COSINE_FORM_FACTOR`] for a triangle that crosses the receiver's
+/// plane (a lamp seen from the side of a sphere under it), cosine-sampled on
+/// the side of [`ShadingPoint::ns`] with the Φ of its part there: the
+/// spherical triangle would spend samples below the horizon, and its
+/// bilinear warp cannot follow a cosine that changes sign inside it.
+/// Measured on a vertical receiver under the huge-lamp scene's lamp: the
+/// relative standard deviation of one light sample fell from 1.29 (BSDF
+/// sampling: 1.13) to 0.05.
+pub const MIN_CLIPPED_COSINE_FORM_FACTOR: f32 = 0.05;
 /// Smallest (r/d)² (the triangle's bounding sphere about its centroid, seen
 /// from the receiver; see [`angular_size`]) at which solid-angle sampling
 /// uses the spherical triangle; smaller triangles are sampled by area. There
@@ -210,9 +223,11 @@ pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
 /// Cosine directions tried per light sample before giving up (no sample).
 /// The estimate of a cosine-sampled triangle is nearly constant (the cosine
 /// cancels), so a miss, which returns nothing, is most of what noise is left:
-/// at F ≥ 0.2 the miss probability (1 − F)^64 is below 1e-6, and a try
-/// costs one ray–triangle test (about 1/F of them per sample). The density
-/// accounts for the misses exactly.
+/// a try hits with probability q = Φ/A⁺ ≥ F ≥ 0.2 (1 when the receiver's
+/// normal passes through the triangle; `lumis_sampling::projected_triangle`),
+/// so the miss probability (1 − q)^64 is below 1e-6, and a try costs one
+/// ray–triangle test (about 1/q of them per sample). The density accounts
+/// for the misses exactly.
 pub const COSINE_TRIES: u32 = 64;
 /// Elevation margin (sine) every vertex must have above the receiver's
 /// plane for cosine sampling: the triangle is not clipped by the horizon.
@@ -396,19 +411,28 @@ impl LightSampler {
 
     /// Under solid-angle sampling, whether triangle `v` is sampled by the
     /// receiver's cosine (`lumis_sampling::projected_triangle`): a
-    /// non-delta receiver with a normal, the triangle wholly above its plane
-    /// and a form factor of at least [`MIN_COSINE_FORM_FACTOR`]. Returns the
-    /// normal turned towards the triangle and the projected solid angle Φ.
+    /// non-delta receiver with a normal, and a form factor of at least
+    /// [`MIN_COSINE_FORM_FACTOR`] of the whole triangle when it is wholly
+    /// above the receiver's plane (on either side), else of at least
+    /// [`MIN_CLIPPED_COSINE_FORM_FACTOR`] of its part on the side of `sp.ns`.
+    /// Returns the normal of the hemisphere sampled and the sectors of the
+    /// triangle (or its part) in it.
     /// A function of the receiver and the triangle only, so that sampling
     /// and `pdf_triangle_hit` take the same branch.
     #[inline]
-    fn cosine_sampling(opts: LightOptions, v: [Vec3; 3], sp: &ShadingPoint) -> Option<(Vec3, f32)> {
+    fn cosine_sampling(
+        opts: LightOptions,
+        v: [Vec3; 3],
+        sp: &ShadingPoint,
+    ) -> Option<(Vec3, CosineSectors)> {
         if opts.sampling != LightSampling::SolidAngle || !sp.cos_warp || sp.ns == Vec3::ZERO {
             return None;
         }
         // F ≤ Ω/π ≤ 2(1 − √(1 − s)) for s = (r/d)² of the bounding sphere:
-        // F ≥ 0.2 needs s ≥ 0.19. A cheap exit for every small light.
-        if angular_size(v, sp.p) < 0.19 {
+        // F ≥ 0.2 needs s ≥ 0.19, F ≥ 0.05 needs s ≥ 0.049. A cheap exit for
+        // every small light.
+        let size = angular_size(v, sp.p);
+        if size < 0.049 {
             return None;
         }
         let to_centroid = (v[0] + v[1] + v[2]) * (1.0 / 3.0) - sp.p;
@@ -417,16 +441,32 @@ impl LightSampler {
         } else {
             -sp.ns
         };
-        if !triangle_above_plane(v, sp.p, up, COSINE_MIN_ELEVATION) {
+        if triangle_above_plane(v, sp.p, up, COSINE_MIN_ELEVATION) {
+            if size < 0.19 {
+                return None;
+            }
+            let sectors = CosineSectors::new(v, sp.p, up)?;
+            return (sectors.phi >= MIN_COSINE_FORM_FACTOR * std::f32::consts::PI)
+                .then_some((up, sectors));
+        }
+        // Crossing the plane (or within the margin of it): the part on ns's
+        // side, the only one whose light counts, if a vertex rises clear of
+        // the plane (a receiver on the lamp itself, coplanar with it, would
+        // see Φ = π from inside the triangle, and spend every try grazing it).
+        let clear = |x: &Vec3| {
+            let d = *x - sp.p;
+            sp.ns.dot(d) > COSINE_MIN_ELEVATION * d.length()
+        };
+        if !v.iter().any(clear) {
             return None;
         }
-        let phi = projected_solid_angle(v, sp.p, up);
-        (phi >= MIN_COSINE_FORM_FACTOR * std::f32::consts::PI && phi.is_finite())
-            .then_some((up, phi))
+        let sectors = CosineSectors::new_clipped(v, sp.p, sp.ns)?;
+        (sectors.phi >= MIN_CLIPPED_COSINE_FORM_FACTOR * std::f32::consts::PI)
+            .then_some((sp.ns, sectors))
     }
 
     /// A light sample of triangle `prim` by the receiver's cosine (see
-    /// [`LightSampler::cosine_sampling`]); density pmf · cos θ (1 − (1 − Φ/π)^k)/Φ.
+    /// [`LightSampler::cosine_sampling`]); density pmf · cos θ (1 − (1 − Φ/A⁺)^k)/Φ.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn sample_triangle_cosine(
@@ -438,7 +478,7 @@ impl LightSampler {
         pmf: f32,
         v: [Vec3; 3],
         up: Vec3,
-        phi: f32,
+        sectors: &CosineSectors,
         u_pt: Vec2,
     ) -> Option<LightSample> {
         // Tries after the first: hashed from the sample's own numbers.
@@ -447,7 +487,7 @@ impl LightSampler {
             prim as u64,
         );
         let (_, bary, _) =
-            sample_cosine_in_triangle(v, sp.p, up, u_pt, COSINE_TRIES, || rng.next_2d())?;
+            sample_cosine_in_triangle(v, sp.p, up, sectors, u_pt, COSINE_TRIES, || rng.next_2d())?;
         let (p, p_error) = mesh.point_and_error(prim, bary);
         let d = p - sp.p;
         let dist_sq = d.length_squared();
@@ -457,7 +497,8 @@ impl LightSampler {
         let dist = dist_sq.sqrt();
         let wi = d / dist;
         // The density from the final direction, as `pdf_triangle_hit` computes it.
-        let pdf = pmf * cosine_in_triangle_pdf(wi.dot(up), phi, COSINE_TRIES);
+        let pdf =
+            pmf * cosine_in_triangle_pdf(wi.dot(up), sectors.phi, sectors.a_plus, COSINE_TRIES);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
@@ -528,8 +569,8 @@ impl LightSampler {
         }
         let n = self.normal[light as usize];
         let v = mesh.vertices(prim);
-        if let Some((up, phi)) = Self::cosine_sampling(opts, v, sp) {
-            return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, phi, u_pt);
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, sp) {
+            return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, &sectors, u_pt);
         }
         let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
         let spherical = Self::use_spherical(opts, omega);
@@ -619,9 +660,9 @@ impl LightSampler {
             return 0.0;
         }
         let v = mesh.vertices(prim);
-        if let Some((up, phi)) = Self::cosine_sampling(opts, v, sp) {
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, sp) {
             let cos = (d / dist_sq.sqrt()).dot(up);
-            let pdf = pmf * cosine_in_triangle_pdf(cos, phi, COSINE_TRIES);
+            let pdf = pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
             return if pdf.is_nan() { 0.0 } else { pdf };
         }
         let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);

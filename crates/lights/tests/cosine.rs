@@ -3,8 +3,11 @@
 //! sampler's direction density — selection, the cosine tries and their
 //! misses — against the pdf it reports for the same directions
 //! (`pdf_triangle_hit`, what MIS uses), by chi-square over the sphere, for a
-//! lamp far larger than its height above the receiver, on both sides and
-//! tilted; and the sample's reported pdf equals the hit pdf.
+//! lamp far larger than its height above the receiver, on both sides, from
+//! a tilted receiver whose plane it crosses and from a vertical one (where
+//! the part above the receiver's plane is sampled,
+//! `MIN_CLIPPED_COSINE_FORM_FACTOR`); and the sample's reported pdf equals
+//! the hit pdf.
 
 use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
@@ -94,17 +97,51 @@ fn solid_angle(v: [Vec3; 3], p: Vec3) -> f64 {
     2.0 * num.atan2(den)
 }
 
+/// What light sampling covers of triangle `v` from the receiver (`p`,
+/// normal `n`): the whole triangle when it is wholly on one side of the
+/// receiver's plane or too little of it is on `n`'s side for cosine sampling
+/// (spherical sampling then covers all of it), else its part on `n`'s side
+/// (light counts there only: `ShadingPoint::ns`), fanned into triangles
+/// (Sutherland–Hodgman).
+fn clipped_fan(v: [Vec3; 3], p: Vec3, n: Vec3) -> Vec<[Vec3; 3]> {
+    let h = v.map(|x| n.dot(x - p));
+    if h.iter().all(|&h| h >= 0.0) || h.iter().all(|&h| h <= 0.0) {
+        return vec![v];
+    }
+    let phi = lumis_sampling::projected_triangle::CosineSectors::new_clipped(v, p, n)
+        .map_or(0.0, |s| s.phi);
+    if phi < lumis_lights::MIN_CLIPPED_COSINE_FORM_FACTOR * std::f32::consts::PI {
+        return vec![v];
+    }
+    let mut poly = Vec::new();
+    for i in 0..3 {
+        let j = (i + 1) % 3;
+        if h[i] >= 0.0 {
+            poly.push(v[i]);
+        }
+        if (h[i] >= 0.0) != (h[j] >= 0.0) {
+            poly.push(v[i] + (v[j] - v[i]) * (h[i] / (h[i] - h[j])));
+        }
+    }
+    (1..poly.len().saturating_sub(1))
+        .map(|i| [poly[0], poly[i], poly[i + 1]])
+        .collect()
+}
+
 fn receivers() -> Vec<(Vec3, Vec3)> {
     vec![
         (Vec3::ZERO, Vec3::Y),
         (Vec3::new(2.5, 0.0, -1.0), Vec3::Y),
         // Normal facing away from the lamp (cosine about −ns).
         (Vec3::new(-1.0, 0.0, 0.5), -Vec3::Y),
-        // Tilted receiver: the lamp still wholly above its plane.
+        // Tilted receiver: the lamp crosses its plane (its far corner at
+        // x = z = −4 is below it), so the light sampled is the part above.
         (
             Vec3::new(0.5, 0.2, 0.0),
             Vec3::new(0.15, 1.0, 0.1).normalize(),
         ),
+        // A vertical receiver under the lamp (the side of a sphere).
+        (Vec3::new(0.3, 0.15, -0.2), Vec3::X),
     ]
 }
 
@@ -142,9 +179,12 @@ fn cosine_sampled_lamp_integrates_exactly() {
     let mut rng = lumis_sampling::rng::Pcg32::new(99, 1);
     for (k, &(p, ns)) in rs.iter().enumerate() {
         let sp = shading_point(p, ns);
-        let omega: f64 = tris.iter().map(|&t| solid_angle(t, p)).sum();
+        // Exact integrals over what the sampler covers: the lamp, clipped at
+        // the receiver's plane where it crosses it.
+        let parts: Vec<[Vec3; 3]> = tris.iter().flat_map(|&t| clipped_fan(t, p, ns)).collect();
+        let omega: f64 = parts.iter().map(|&t| solid_angle(t, p)).sum();
         let mut vec_irr = [0.0f64; 3];
-        for &t in &tris {
+        for &t in &parts {
             let s = vector_irradiance(t, p);
             // Orient each triangle's contribution towards the lamp (+y side).
             let sign = if s[1] >= 0.0 { 1.0 } else { -1.0 };

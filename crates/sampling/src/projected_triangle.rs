@@ -1,26 +1,37 @@
 //! Directions towards a triangle distributed by the receiver's cosine, for
 //! triangles too large for the bilinear warp of spherical-triangle sampling
 //! to follow the cosine (a lamp filling most of the sky of the point under
-//! it): cosine-weighted hemisphere directions about the normal, the first of
-//! at most `tries` that passes through the triangle.
+//! it).
 //!
 //! Densities (solid angle, for a triangle wholly above the receiver's plane):
 //! - [`projected_solid_angle`]: Φ = ∫_T cos θ dω = ½ Σ_i θ_i (n · γ_i)
 //!   (Lambert's formula for a polygon, Arvo 1995 "Applications of irradiance
 //!   tensors to the simulation of non-Lambertian phenomena", eq. 4), with θ_i
 //!   the angle between vertex directions i and i+1 and γ_i the unit normal of
-//!   the great circle through them. One try hits the triangle with
-//!   probability F = Φ/π.
-//! - [`sample_cosine_in_triangle`]: a try succeeds with probability F, so the
-//!   returned direction has density
-//!   p(ω) = (cos θ/π) Σ_{k<tries} (1 − F)^k = cos θ · (1 − (1 − F)^tries) / Φ,
-//!   and with probability (1 − F)^tries there is no sample (the caller counts
-//!   it as zero). [`cosine_in_triangle_pdf`] is that density.
+//!   the great circle through them.
+//! - [`CosineSectors`]: cosine-weighted directions are uniform points of the
+//!   unit disk (Malley), where the triangle is the region the orthographic
+//!   projection of its spherical triangle covers, of area Φ. Each term of
+//!   Lambert's sum is the signed area of the disk sector between the centre
+//!   and one projected edge, and that area grows linearly with the edge's
+//!   arc length t: the edge's points are ω(t) = a cos t + e sin t, and
+//!   ½ n·(ω × ω′) = ½ n·γ. So a point uniform over the edges' positive
+//!   sectors (area A⁺ ≥ Φ) is an edge chosen by area, t uniform on its arc
+//!   and a radius √u: a continuous, stratification-keeping map of the unit
+//!   square. Every meridian through the zenith meets a convex spherical
+//!   polygon in one arc, whose far end is on a positive edge: the positive
+//!   sectors cover the region once, and the negative ones (edges facing the
+//!   zenith, when it is outside the triangle) hold what lies between the
+//!   zenith and the triangle. With the zenith inside the triangle, A⁺ = Φ.
+//! - [`sample_cosine_in_triangle`]: the first of at most `tries` such
+//!   directions that passes through the triangle. A try succeeds with
+//!   probability q = Φ/A⁺ (1 when the zenith is inside), so the returned
+//!   direction has density
+//!   p(ω) = (cos θ/A⁺) Σ_{k<tries} (1 − q)^k = cos θ · (1 − (1 − q)^tries) / Φ,
+//!   and with probability (1 − q)^tries there is no sample (the caller
+//!   counts it as zero). [`cosine_in_triangle_pdf`] is that density.
 
 use glam::{Vec2, Vec3};
-
-use crate::frame::Frame;
-use crate::warp::square_to_cosine_hemisphere;
 
 /// Angle between two unit vectors, accurate for nearly (anti)parallel ones
 /// (pbrt-v4 `AngleBetween`).
@@ -100,29 +111,152 @@ fn ray_triangle(v: [Vec3; 3], p: Vec3, w: Vec3) -> Option<(Vec3, f32)> {
     Some((Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2), t))
 }
 
+/// The disk sectors of a triangle above a receiver's plane, or of the part
+/// of it above the plane (module docs): per edge of the (clipped) spherical
+/// polygon its start direction, the unit tangent along its great circle,
+/// its arc length and its sector's area if positive (else 0); the polygon's
+/// Φ and A⁺, the positive sectors' total area.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CosineSectors {
+    start: [Vec3; 4],
+    tangent: [Vec3; 4],
+    arc: [f32; 4],
+    area: [f32; 4],
+    /// Number of edges, 3 or 4.
+    edges: usize,
+    /// Projected solid angle Φ of the triangle (the same as
+    /// [`projected_solid_angle`]).
+    pub phi: f32,
+    /// Total area of the positive sectors, in [Φ, π]: a try hits the
+    /// triangle with probability Φ/A⁺.
+    pub a_plus: f32,
+}
+
+impl CosineSectors {
+    /// The sectors of triangle `v` seen from `p` about the unit normal `n`,
+    /// for a triangle wholly on the side `n` points to; `None` when Φ is 0
+    /// or not finite.
+    #[inline]
+    #[must_use]
+    pub fn new(v: [Vec3; 3], p: Vec3, n: Vec3) -> Option<CosineSectors> {
+        let d = v.map(|x| (x - p).normalize_or_zero());
+        Self::of_polygon([d[0], d[1], d[2], Vec3::ZERO], 3, n)
+    }
+
+    /// The sectors of the part of triangle `v` above the plane through `p`
+    /// with unit normal `n` (the triangle clipped at the receiver's horizon:
+    /// Sutherland–Hodgman, at most 4 vertices, those on the plane projected
+    /// onto it, so that an edge between two lies on the horizon's great
+    /// circle); `None` when nothing of Φ is left.
+    #[inline]
+    #[must_use]
+    pub fn new_clipped(v: [Vec3; 3], p: Vec3, n: Vec3) -> Option<CosineSectors> {
+        let d = v.map(|x| x - p);
+        let h = d.map(|x| n.dot(x));
+        let mut poly = [Vec3::ZERO; 4];
+        let mut k = 0;
+        for i in 0..3 {
+            let j = (i + 1) % 3;
+            if h[i] >= 0.0 {
+                poly[k] = d[i];
+                k += 1;
+            }
+            if (h[i] >= 0.0) != (h[j] >= 0.0) {
+                let t = h[i] / (h[i] - h[j]);
+                let x = d[i] + (d[j] - d[i]) * t;
+                poly[k] = x - n * n.dot(x);
+                k += 1;
+            }
+        }
+        if k < 3 {
+            return None;
+        }
+        Self::of_polygon(poly.map(|x| x.normalize_or_zero()), k, n)
+    }
+
+    /// The sectors of the convex spherical polygon `d[..k]` (unit vertex
+    /// directions, none below the plane ⟂ n).
+    #[inline]
+    fn of_polygon(d: [Vec3; 4], k: usize, n: Vec3) -> Option<CosineSectors> {
+        let mut s = CosineSectors {
+            start: d,
+            tangent: [Vec3::ZERO; 4],
+            arc: [0.0; 4],
+            area: [0.0; 4],
+            edges: k,
+            phi: 0.0,
+            a_plus: 0.0,
+        };
+        let mut signed = [0.0f32; 4];
+        for i in 0..k {
+            let (a, b) = (d[i], d[(i + 1) % k]);
+            let g = a.cross(b).normalize_or_zero();
+            s.arc[i] = angle_between(a, b);
+            s.tangent[i] = (b - a * a.dot(b)).normalize_or_zero();
+            signed[i] = 0.5 * s.arc[i] * n.dot(g);
+        }
+        let total: f32 = signed.iter().sum();
+        let sign = if total >= 0.0 { 1.0 } else { -1.0 };
+        for (area, &signed) in s.area.iter_mut().zip(&signed).take(k) {
+            *area = (sign * signed).max(0.0);
+        }
+        s.phi = (sign * total).min(std::f32::consts::PI);
+        s.a_plus = s.area.iter().sum::<f32>().max(s.phi);
+        (s.phi > 0.0 && s.phi.is_finite() && s.a_plus.is_finite()).then_some(s)
+    }
+
+    /// A direction uniform over the positive sectors in the disk (density
+    /// cos θ / A⁺ over them), for the unit normal `n` the sectors were made
+    /// with: `u.x` picks the edge by area and the point along its arc, `u.y`
+    /// the radius.
+    #[inline]
+    #[must_use]
+    pub fn sample(&self, n: Vec3, u: Vec2) -> Vec3 {
+        // The edge whose share of A⁺ holds u.x; the last positive one takes
+        // what rounding leaves above the sum.
+        let last = (0..self.edges)
+            .rev()
+            .find(|&i| self.area[i] > 0.0)
+            .unwrap_or(0);
+        let mut x = u.x * self.a_plus;
+        let mut i = 0;
+        while i < last && (self.area[i] == 0.0 || x >= self.area[i]) {
+            x -= self.area[i];
+            i += 1;
+        }
+        let f = (x / self.area[i]).clamp(0.0, 1.0);
+        let (sin_t, cos_t) = (f * self.arc[i]).sin_cos();
+        let w = self.start[i] * cos_t + self.tangent[i] * sin_t;
+        let q = (w - n * n.dot(w)) * u.y.sqrt();
+        let z = (1.0 - q.length_squared()).max(0.0).sqrt();
+        (q + n * z).normalize_or_zero()
+    }
+}
+
 /// A cosine-distributed direction about `n` through triangle `v` from `p`
-/// (module docs): the first of `tries` cosine-hemisphere directions that
-/// passes through the triangle, the first from `u` (so stratified numbers
-/// stay stratified where the triangle covers most of the hemisphere), the
-/// others from `next`. Returns the direction, the barycentrics of the point
-/// it reaches and the distance to it; `None` when every try missed.
-/// Density: [`cosine_in_triangle_pdf`].
+/// (module docs): the first of `tries` directions uniform over the
+/// triangle's positive disk sectors (`sectors`, made with the same `v`, `p`
+/// and `n`) that passes through the triangle, the first from `u` (so
+/// stratified numbers stay stratified: with the zenith inside the triangle
+/// the first always does), the others from `next`. Returns the direction,
+/// the barycentrics of the point it reaches and the distance to it; `None`
+/// when every try missed. Density: [`cosine_in_triangle_pdf`].
 #[inline]
 pub fn sample_cosine_in_triangle(
     v: [Vec3; 3],
     p: Vec3,
     n: Vec3,
+    sectors: &CosineSectors,
     u: Vec2,
     tries: u32,
     mut next: impl FnMut() -> Vec2,
 ) -> Option<(Vec3, Vec3, f32)> {
-    let frame = Frame::from_normal(n);
     let mut u = u;
     for k in 0..tries {
         if k > 0 {
             u = next();
         }
-        let w = frame.to_world(square_to_cosine_hemisphere(u)).normalize();
+        let w = sectors.sample(n, u);
         if let Some((bary, t)) = ray_triangle(v, p, w) {
             return Some((w, bary, t));
         }
@@ -132,20 +266,152 @@ pub fn sample_cosine_in_triangle(
 
 /// Solid-angle density of [`sample_cosine_in_triangle`] for a direction
 /// through the triangle with cosine `cos_theta` to the normal, given the
-/// triangle's projected solid angle `phi`: cos θ · (1 − (1 − Φ/π)^tries) / Φ.
+/// triangle's projected solid angle Φ and its sectors' area A⁺
+/// ([`CosineSectors`]): cos θ · (1 − (1 − Φ/A⁺)^tries) / Φ.
 #[inline]
 #[must_use]
-pub fn cosine_in_triangle_pdf(cos_theta: f32, phi: f32, tries: u32) -> f32 {
-    if !(cos_theta > 0.0 && phi > 0.0) {
+pub fn cosine_in_triangle_pdf(cos_theta: f32, phi: f32, a_plus: f32, tries: u32) -> f32 {
+    if !(cos_theta > 0.0 && phi > 0.0 && a_plus > 0.0) {
         return 0.0;
     }
-    let miss = (1.0 - phi * std::f32::consts::FRAC_1_PI).clamp(0.0, 1.0);
+    let miss = (1.0 - phi / a_plus).clamp(0.0, 1.0);
     cos_theta * (1.0 - miss.powi(tries as i32)) / phi
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::warp::square_to_cosine_hemisphere;
+
+    /// The sectors' claims: Φ equals Lambert's formula; a proposal hits the
+    /// triangle with probability Φ/A⁺ (binomial z-test), always when the
+    /// zenith is inside it (then A⁺ = Φ); and its hits are uniform over the
+    /// projected triangle, i.e. cosine-distributed: the mean of ω over them
+    /// is the vector irradiance over Φ (exact, Lambert/Arvo).
+    #[test]
+    fn cosine_sectors_sample_the_projected_triangle() {
+        let mut rng = crate::rng::Pcg32::new(11, 5);
+        let cases = [
+            // Zenith inside.
+            [
+                Vec3::new(-1.0, -1.0, 1.0),
+                Vec3::new(2.0, -0.5, 0.7),
+                Vec3::new(0.0, 1.5, 1.2),
+            ],
+            // Zenith outside, large.
+            [
+                Vec3::new(-8.0, 0.5, 0.6),
+                Vec3::new(8.0, 0.5, 0.6),
+                Vec3::new(8.0, 8.0, 0.6),
+            ],
+            // Zenith outside, small and low.
+            [
+                Vec3::new(2.0, 0.0, 0.5),
+                Vec3::new(2.5, 0.5, 0.4),
+                Vec3::new(2.2, -0.4, 0.9),
+            ],
+        ];
+        // Triangles crossing the plane, for `new_clipped`: one and two
+        // vertices below it, a huge lamp from a tilted receiver, a vertex on
+        // it.
+        let crossing = [
+            [
+                Vec3::new(-1.0, -1.0, -0.5),
+                Vec3::new(2.0, -0.5, 0.7),
+                Vec3::new(0.0, 1.5, 1.2),
+            ],
+            [
+                Vec3::new(-1.0, -1.0, -0.5),
+                Vec3::new(2.0, -0.5, -0.2),
+                Vec3::new(0.0, 1.5, 1.2),
+            ],
+            [
+                Vec3::new(-8.0, -8.0, 0.6),
+                Vec3::new(8.0, -8.0, -0.6),
+                Vec3::new(8.0, 8.0, 0.6),
+            ],
+            [
+                Vec3::new(-1.0, 1.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 2.0),
+            ],
+        ];
+        let all = cases
+            .iter()
+            .map(|&v| (v, false))
+            .chain(crossing.iter().map(|&v| (v, true)));
+        for (c, (v, clipped)) in all.enumerate() {
+            let s = if clipped {
+                CosineSectors::new_clipped(v, Vec3::ZERO, Vec3::Z)
+            } else {
+                CosineSectors::new(v, Vec3::ZERO, Vec3::Z)
+            }
+            .expect("sectors");
+            let q = (s.phi / s.a_plus) as f64;
+            if clipped {
+                // Φ of the part above the plane: P(cosine direction hits) = Φ/π.
+                let n = 400_000;
+                let hits = (0..n)
+                    .filter(|_| {
+                        let w = square_to_cosine_hemisphere(rng.next_2d());
+                        ray_triangle(v, Vec3::ZERO, w).is_some()
+                    })
+                    .count();
+                let f = hits as f64 / n as f64;
+                let se = (f * (1.0 - f) / n as f64).sqrt().max(1e-6);
+                let z = (f - s.phi as f64 / std::f64::consts::PI) / se;
+                assert!(
+                    z.abs() < 5.0,
+                    "{c}: Φ/π = {}, MC {f}",
+                    s.phi / std::f32::consts::PI
+                );
+            } else {
+                let phi = projected_solid_angle(v, Vec3::ZERO, Vec3::Z);
+                assert!(
+                    (s.phi - phi).abs() < 1e-6 * phi.max(1.0),
+                    "{c}: {} vs {phi}",
+                    s.phi
+                );
+                assert_eq!(CosineSectors::new_clipped(v, Vec3::ZERO, Vec3::Z), Some(s));
+            }
+            if ray_triangle(v, Vec3::ZERO, Vec3::Z).is_some() {
+                assert!((s.a_plus - s.phi).abs() < 1e-5, "{c}: {s:?}");
+            } else {
+                assert!(q < 0.999, "{c}: the zenith is outside, q = {q}");
+            }
+            // Vector irradiance ∫_T ω cos... here E[ω | hit] = ∫_T ω cos θ dω / Φ;
+            // its z-component is ∫_T cos² θ dω / Φ, checked by MC below
+            // against cosine-hemisphere sampling restricted to the triangle.
+            let n = 200_000;
+            let (mut hits, mut mean) = (0u32, Vec3::ZERO);
+            for _ in 0..n {
+                let w = s.sample(Vec3::Z, rng.next_2d());
+                assert!(w.z >= 0.0 && (w.length() - 1.0).abs() < 1e-4, "{w}");
+                if ray_triangle(v, Vec3::ZERO, w).is_some() {
+                    hits += 1;
+                    mean += w;
+                }
+            }
+            let f = hits as f64 / n as f64;
+            let se = (q * (1.0 - q) / n as f64).sqrt().max(1e-7);
+            assert!(((f - q) / se).abs() < 5.0, "{c}: hit rate {f}, Φ/A⁺ = {q}");
+            mean /= hits as f32;
+            // The same mean from plain cosine sampling (independent numbers).
+            let (mut h2, mut mean2) = (0u32, Vec3::ZERO);
+            for _ in 0..4 * n {
+                let w = square_to_cosine_hemisphere(rng.next_2d());
+                if ray_triangle(v, Vec3::ZERO, w).is_some() {
+                    h2 += 1;
+                    mean2 += w;
+                }
+            }
+            mean2 /= h2 as f32;
+            assert!(
+                (mean - mean2).length() < 0.01,
+                "{c}: mean direction {mean} against cosine sampling's {mean2}"
+            );
+        }
+    }
 
     /// Φ against a Monte Carlo estimate of ∫ cos over the triangle.
     #[test]
