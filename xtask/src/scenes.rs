@@ -505,6 +505,17 @@ fn large_light() -> Doc {
     let le = small_le() / 100.0;
     let g = Geo::quad(Vec3::new(-1.0, 0.5, -1.0), Vec3::X * 2.0, Vec3::Z * 2.0);
     d.object("lamp", &g, &Mat::Emitter(le));
+    lamp_scene_objects(
+        &mut d,
+        "metal sphere",
+        &Mat::Metal(Vec3::new(0.9, 0.9, 0.9), 0.3),
+    );
+    d
+}
+
+/// The objects on the floor of `large-light` and `huge-lamp`: a red sphere,
+/// a second sphere (`second`, named `name`) and a green block.
+fn lamp_scene_objects(d: &mut Doc, name: &str, second: &Mat) {
     let s = Geo::sphere(32, 64);
     let acc = d.geometry(&s);
     d.instance(
@@ -517,10 +528,10 @@ fn large_light() -> Doc {
         0.15,
     );
     d.instance(
-        "metal sphere",
+        name,
         &s,
         acc,
-        &Mat::Metal(Vec3::new(0.9, 0.9, 0.9), 0.3),
+        second,
         Vec3::new(0.4, 0.15, 0.1),
         Quat::IDENTITY,
         0.15,
@@ -536,7 +547,6 @@ fn large_light() -> Doc {
         Quat::from_rotation_y(0.5),
         1.0,
     );
-    d
 }
 
 /// The seed's counter-case at its most extreme: seen from the floor, the
@@ -555,37 +565,7 @@ fn huge_lamp() -> Doc {
     );
     let g = Geo::quad(Vec3::new(-4.0, 0.6, -4.0), Vec3::X * 8.0, Vec3::Z * 8.0);
     d.object("lamp", &g, &Mat::Emitter(small_le() / 100.0));
-    let s = Geo::sphere(32, 64);
-    let acc = d.geometry(&s);
-    d.instance(
-        "red sphere",
-        &s,
-        acc,
-        &Mat::Diffuse(RED),
-        Vec3::new(-0.45, 0.15, 0.0),
-        Quat::IDENTITY,
-        0.15,
-    );
-    d.instance(
-        "white sphere",
-        &s,
-        acc,
-        &Mat::Diffuse(WHITE),
-        Vec3::new(0.4, 0.15, 0.1),
-        Quat::IDENTITY,
-        0.15,
-    );
-    let b = Geo::cuboid(Vec3::new(0.12, 0.12, 0.12));
-    let acc = d.geometry(&b);
-    d.instance(
-        "block",
-        &b,
-        acc,
-        &Mat::Diffuse(GREEN),
-        Vec3::new(0.0, 0.12, -0.45),
-        Quat::from_rotation_y(0.5),
-        1.0,
-    );
+    lamp_scene_objects(&mut d, "white sphere", &Mat::Diffuse(WHITE));
     d
 }
 
