@@ -460,6 +460,21 @@ impl LightSampler {
         if !v.iter().any(clear) {
             return None;
         }
+        // Nor within MIN_PLANE_DISTANCE × the longest edge of the triangle's
+        // plane, as for spherical sampling: seen from there the spherical
+        // triangle degenerates towards a lune, and Lambert's sum of its
+        // clipped part is off by far more than f32 rounding (measured: NEE
+        // 13 % bright in a furnace of interpolated normals, where a wall
+        // point sees its neighbours' planes pass a hair away).
+        let nl = (v[1] - v[0]).cross(v[2] - v[0]);
+        let h = nl.dot(sp.p - v[0]);
+        let edge = (v[1] - v[0])
+            .length_squared()
+            .max((v[2] - v[1]).length_squared())
+            .max((v[0] - v[2]).length_squared());
+        if !(h * h >= MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge * nl.length_squared()) {
+            return None;
+        }
         let sectors = CosineSectors::new_clipped(v, sp.p, sp.ns)?;
         (sectors.phi >= MIN_CLIPPED_COSINE_FORM_FACTOR * std::f32::consts::PI)
             .then_some((sp.ns, sectors))
