@@ -491,15 +491,21 @@ fn cornell_glass() -> Doc {
     d
 }
 
-fn large_light() -> Doc {
+/// The camera and the 3 × 3 floor of `large-light` and `huge-lamp` (no walls).
+fn lamp_scene_floor() -> Doc {
     let mut d = Doc::default();
     d.camera(Vec3::new(0.0, 0.45, 2.6), Vec3::new(0.0, 0.12, 0.0), 40.0);
-    // Floor larger than the lamp; no walls.
     d.object(
         "floor",
         &Geo::quad(Vec3::new(-1.5, 0.0, 1.5), Vec3::X * 3.0, Vec3::NEG_Z * 3.0),
         &Mat::Diffuse(WHITE),
     );
+    d
+}
+
+fn large_light() -> Doc {
+    // Floor larger than the lamp; no walls.
+    let mut d = lamp_scene_floor();
     // 100× the small light's area (2 × 2 = 4 = 100 · 0.04), 1/100 of its radiance:
     // the same power, filling most of the upper hemisphere of what lies below it.
     let le = small_le() / 100.0;
@@ -556,13 +562,7 @@ fn lamp_scene_objects(d: &mut Doc, name: &str, second: &Mat) {
 /// the lamp. Everything is diffuse: the glossy sphere of `large-light`,
 /// where NEE loses to BSDF sampling whatever the light sampler, is left out.
 fn huge_lamp() -> Doc {
-    let mut d = Doc::default();
-    d.camera(Vec3::new(0.0, 0.45, 2.6), Vec3::new(0.0, 0.12, 0.0), 40.0);
-    d.object(
-        "floor",
-        &Geo::quad(Vec3::new(-1.5, 0.0, 1.5), Vec3::X * 3.0, Vec3::NEG_Z * 3.0),
-        &Mat::Diffuse(WHITE),
-    );
+    let mut d = lamp_scene_floor();
     let g = Geo::quad(Vec3::new(-4.0, 0.6, -4.0), Vec3::X * 8.0, Vec3::Z * 8.0);
     d.object("lamp", &g, &Mat::Emitter(small_le() / 100.0));
     lamp_scene_objects(&mut d, "white sphere", &Mat::Diffuse(WHITE));
