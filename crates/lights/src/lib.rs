@@ -229,8 +229,10 @@ pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
 /// ray–triangle test (about 1/q of them per sample). The density accounts
 /// for the misses exactly.
 pub const COSINE_TRIES: u32 = 64;
-/// Elevation margin (sine) every vertex must have above the receiver's
-/// plane for cosine sampling: the triangle is not clipped by the horizon.
+/// Elevation margin (sine) above the receiver's plane: every vertex must
+/// have it for a triangle to count as wholly above the plane (no clipping
+/// at the horizon), and at least one for a crossing triangle to be
+/// cosine-sampled at all.
 const COSINE_MIN_ELEVATION: f32 = 1e-3;
 
 impl LightSampler {

@@ -62,11 +62,18 @@ pub fn projected_solid_angle(v: [Vec3; 3], p: Vec3, n: Vec3) -> f32 {
     let d = v.map(|x| (x - p).normalize_or_zero());
     let mut sum = 0.0f32;
     for i in 0..3 {
-        let (a, b) = (d[i], d[(i + 1) % 3]);
-        let g = a.cross(b).normalize_or_zero();
-        sum += angle_between(a, b) * n.dot(g);
+        let (theta, n_dot_gamma) = lambert_edge(d[i], d[(i + 1) % 3], n);
+        sum += theta * n_dot_gamma;
     }
     (0.5 * sum.abs()).min(std::f32::consts::PI)
+}
+
+/// One edge of Lambert's formula (module docs), between the unit vertex
+/// directions `a` and `b`: its arc length θ and n·γ, γ the unit normal of
+/// its great circle.
+#[inline]
+fn lambert_edge(a: Vec3, b: Vec3, n: Vec3) -> (f32, f32) {
+    (angle_between(a, b), n.dot(a.cross(b).normalize_or_zero()))
 }
 
 /// Whether every vertex of `v` is above the plane through `p` with normal
@@ -190,10 +197,10 @@ impl CosineSectors {
         let mut signed = [0.0f32; 4];
         for i in 0..k {
             let (a, b) = (d[i], d[(i + 1) % k]);
-            let g = a.cross(b).normalize_or_zero();
-            s.arc[i] = angle_between(a, b);
+            let (theta, n_dot_gamma) = lambert_edge(a, b, n);
+            s.arc[i] = theta;
             s.tangent[i] = (b - a * a.dot(b)).normalize_or_zero();
-            signed[i] = 0.5 * s.arc[i] * n.dot(g);
+            signed[i] = 0.5 * theta * n_dot_gamma;
         }
         let total: f32 = signed.iter().sum();
         let sign = if total >= 0.0 { 1.0 } else { -1.0 };
