@@ -220,6 +220,20 @@ pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
     if d2 > r2 { r2 / d2 } else { f32::INFINITY }
 }
 
+/// Whether `p` is within [`MIN_PLANE_DISTANCE`] × the longest edge of the
+/// plane of triangle `v` (unit normal `n`), where its spherical triangle
+/// degenerates towards a lune: neither spherical nor cosine sampling is used
+/// there (a NaN distance counts as near).
+#[inline]
+fn near_plane(v: [Vec3; 3], n: Vec3, p: Vec3) -> bool {
+    let edge = (v[1] - v[0])
+        .length_squared()
+        .max((v[2] - v[1]).length_squared())
+        .max((v[0] - v[2]).length_squared());
+    let h = n.dot(p - v[0]);
+    !(h * h >= MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge)
+}
+
 /// Cosine directions tried per light sample before giving up (no sample).
 /// The estimate of a cosine-sampled triangle is nearly constant (the cosine
 /// cancels), so a miss, which returns nothing, is most of what noise is left:
@@ -229,10 +243,9 @@ pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
 /// ray–triangle test (about 1/q of them per sample). The density accounts
 /// for the misses exactly.
 pub const COSINE_TRIES: u32 = 64;
-/// Elevation margin (sine) above the receiver's plane: every vertex must
-/// have it for a triangle to count as wholly above the plane (no clipping
-/// at the horizon), and at least one for a crossing triangle to be
-/// cosine-sampled at all.
+/// Elevation margin (sine) every vertex must have above the receiver's
+/// plane for a triangle to count as wholly above it (no clipping at the
+/// horizon).
 const COSINE_MIN_ELEVATION: f32 = 1e-3;
 
 impl LightSampler {
@@ -425,6 +438,7 @@ impl LightSampler {
     fn cosine_sampling(
         opts: LightOptions,
         v: [Vec3; 3],
+        n: Vec3,
         sp: &ShadingPoint,
     ) -> Option<(Vec3, CosineSectors)> {
         if opts.sampling != LightSampling::SolidAngle || !sp.cos_warp || sp.ns == Vec3::ZERO {
@@ -452,29 +466,15 @@ impl LightSampler {
                 .then_some((up, sectors));
         }
         // Crossing the plane (or within the margin of it): the part on ns's
-        // side, the only one whose light counts, if a vertex rises clear of
-        // the plane (a receiver on the lamp itself, coplanar with it, would
-        // see Φ = π from inside the triangle, and spend every try grazing it).
-        let clear = |x: &Vec3| {
-            let d = *x - sp.p;
-            sp.ns.dot(d) > COSINE_MIN_ELEVATION * d.length()
-        };
-        if !v.iter().any(clear) {
-            return None;
-        }
-        // Nor within MIN_PLANE_DISTANCE × the longest edge of the triangle's
-        // plane, as for spherical sampling: seen from there the spherical
-        // triangle degenerates towards a lune, and Lambert's sum of its
-        // clipped part is off by far more than f32 rounding (measured: NEE
-        // 13 % bright in a furnace of interpolated normals, where a wall
-        // point sees its neighbours' planes pass a hair away).
-        let nl = (v[1] - v[0]).cross(v[2] - v[0]);
-        let h = nl.dot(sp.p - v[0]);
-        let edge = (v[1] - v[0])
-            .length_squared()
-            .max((v[2] - v[1]).length_squared())
-            .max((v[0] - v[2]).length_squared());
-        if !(h * h >= MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge * nl.length_squared()) {
+        // side, the only one whose light counts, unless the receiver is near
+        // the triangle's plane, as for spherical sampling: seen from there
+        // the spherical triangle degenerates towards a lune, and Lambert's
+        // sum of its clipped part is off by far more than f32 rounding
+        // (measured: NEE 13 % bright in a furnace of interpolated normals,
+        // where a wall point sees its neighbours' planes pass a hair away;
+        // and a receiver on the lamp itself would see Φ = π from inside the
+        // triangle, and spend every try grazing it).
+        if near_plane(v, n, sp.p) {
             return None;
         }
         let sectors = CosineSectors::new_clipped(v, sp.p, sp.ns)?;
@@ -554,12 +554,7 @@ impl LightSampler {
         if angular_size(v, p) < MIN_SPHERICAL_ANGULAR_SIZE {
             return 0.0;
         }
-        let edge = (v[1] - v[0])
-            .length_squared()
-            .max((v[2] - v[1]).length_squared())
-            .max((v[0] - v[2]).length_squared());
-        let h = n.dot(p - v[0]);
-        if h * h < MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge {
+        if near_plane(v, n, p) {
             return 0.0;
         }
         triangle_solid_angle(v, p)
@@ -586,7 +581,8 @@ impl LightSampler {
         }
         let n = self.normal[light as usize];
         let v = mesh.vertices(prim);
-        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, sp) {
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, self.normal[light as usize], sp)
+        {
             return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, &sectors, u_pt);
         }
         let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
@@ -677,7 +673,8 @@ impl LightSampler {
             return 0.0;
         }
         let v = mesh.vertices(prim);
-        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, sp) {
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, self.normal[light as usize], sp)
+        {
             let cos = (d / dist_sq.sqrt()).dot(up);
             let pdf = pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
             return if pdf.is_nan() { 0.0 } else { pdf };
