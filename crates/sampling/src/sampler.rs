@@ -61,7 +61,10 @@
 use std::fmt;
 use std::str::FromStr;
 
+use std::sync::OnceLock;
+
 use glam::Vec2;
+use sobol_burley::parts::{Int4, hash, hash_int4, owen_scramble_int4_rev, owen_scramble_rev};
 
 use crate::rng::{Pcg32, mix64};
 
@@ -71,6 +74,51 @@ pub const SOBOL_GROUPS: u32 = sobol_burley::NUM_DIMENSION_SETS_4D;
 
 /// Number of samples in one scrambled Sobol sequence (`sobol_burley`'s limit).
 const SOBOL_LEN: u64 = 1 << 16;
+
+/// The unscrambled first four Sobol dimensions as two byte tables: the
+/// points are linear over GF(2) in the index bits, so the point of a
+/// (bit-reversed, 16-bit) index is `HIGH[top byte] ^ LOW[next byte]`.
+struct SobolBytes {
+    high: [[u32; 4]; 256],
+    low: [[u32; 4]; 256],
+}
+
+/// 8 KiB, built once from `sobol_burley`'s own direction numbers.
+fn sobol_bytes() -> &'static SobolBytes {
+    static TABLE: OnceLock<Box<SobolBytes>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = Box::new(SobolBytes {
+            high: [[0; 4]; 256],
+            low: [[0; 4]; 256],
+        });
+        for b in 0..256u32 {
+            t.high[b as usize] = sobol_burley::parts::sobol_int4_rev(b << 24, 0).into();
+            t.low[b as usize] = sobol_burley::parts::sobol_int4_rev(b << 16, 0).into();
+        }
+        t
+    })
+}
+
+/// `sobol_burley::sample_4d(index, 0, seed)`, bit for bit, with the
+/// unscrambled point read from two byte tables instead of one XOR per set
+/// index bit (that loop was about half of the sampler's time in a profile
+/// of the path loop). The steps are the crate's, from its `parts` module:
+/// Owen-shuffle the index, take the Sobol point, Owen-scramble each lane
+/// with its own hashed seed (Burley 2020, §3–4). The constants are the
+/// crate's; `sobol_4d_first_set_matches_the_crate` checks all 2^16 indices.
+#[inline]
+pub fn sobol_4d_first_set(index: u32, seed: u32) -> [f32; 4] {
+    debug_assert!(index < (1 << 16));
+    let t = sobol_bytes();
+    let rev = owen_scramble_rev(index.reverse_bits(), hash(seed ^ 0x79c6_8e4a));
+    let sobol =
+        Int4::from(t.high[(rev >> 24) as usize]) ^ Int4::from(t.low[((rev >> 16) & 0xff) as usize]);
+    let scramble = Int4::from([seed.wrapping_mul(0x9c8f_2d3b); 4])
+        ^ Int4::from([0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8]);
+    owen_scramble_int4_rev(sobol, hash_int4(scramble))
+        .reverse_bits()
+        .to_f32_norm()
+}
 
 /// Which numbers a [`PixelSampler`] hands out.
 ///
@@ -216,7 +264,7 @@ impl PixelSampler {
         if g < SOBOL_GROUPS {
             // Padding (Burley 2020 §5): always the first four Sobol
             // dimensions, an independent scramble and shuffle per group.
-            let p = sobol_burley::sample_4d(self.index, 0, (gseed >> 32) as u32);
+            let p = sobol_4d_first_set(self.index, (gseed >> 32) as u32);
             let slots = match g {
                 0 => SLOTS_CAMERA,
                 _ if g % 2 == 1 => SLOTS_LIGHT,

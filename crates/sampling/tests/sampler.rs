@@ -336,3 +336,17 @@ fn skip_4d_keeps_the_layout() {
         }
     }
 }
+
+/// The table-driven first 4D set is the crate's `sample_4d` bit for bit, for
+/// every index of a sequence and a spread of seeds.
+#[test]
+fn sobol_4d_first_set_matches_the_crate() {
+    use lumis_sampling::sampler::sobol_4d_first_set;
+    for seed in [0u32, 1, 0x9e37_79b9, 0xffff_ffff, 0x1234_5678] {
+        for i in 0..(1u32 << 16) {
+            let ours = sobol_4d_first_set(i, seed).map(f32::to_bits);
+            let theirs = sobol_burley::sample_4d(i, 0, seed).map(f32::to_bits);
+            assert_eq!(ours, theirs, "index {i}, seed {seed:#x}");
+        }
+    }
+}
