@@ -33,7 +33,7 @@ use lumis_materials::Bsdf;
 use lumis_sampling::PixelSampler;
 use lumis_sampling::frame::Frame;
 use lumis_sampling::mis::power_heuristic;
-use lumis_scene::{LightOptions, Scene, ShadingPoint};
+use lumis_scene::{LightMemo, LightOptions, Scene, ShadingPoint};
 
 #[cfg(feature = "bias-injection")]
 use crate::settings::Bias;
@@ -148,6 +148,10 @@ pub(crate) fn radiance(
     let mut prev_pdf = 0.0f32;
     // The vertex the current ray left (for the light density of an emitter hit).
     let mut prev_sp = ShadingPoint::at(ray.origin);
+    // What the light sample at `prev_sp` computed, for the MIS density of
+    // the emitter its BSDF ray hits (`LightMemo`; keyed by the receiver, so
+    // one memo serves the whole path).
+    let mut light_memo = LightMemo::new();
     let mut segment = 1u32;
 
     if params.max_depth == 0 {
@@ -184,7 +188,15 @@ pub(crate) fn radiance(
                     if prev_delta || params.bias_is(BiasKind::MisUnweightedHit) {
                         1.0
                     } else {
-                        emitter_hit_weight(scene, params, &prev_sp, si.prim, si.p, prev_pdf)
+                        emitter_hit_weight(
+                            scene,
+                            params,
+                            &prev_sp,
+                            si.prim,
+                            si.p,
+                            prev_pdf,
+                            &mut light_memo,
+                        )
                     }
                 }
             };
@@ -237,7 +249,17 @@ pub(crate) fn radiance(
             let u_point = glam::Vec2::new(a2, a3);
             l += beta
                 * sample_light(
-                    scene, params, &si, &sp, &bsdf, &frame, wo_local, u_light, u_point, counts,
+                    scene,
+                    params,
+                    &si,
+                    &sp,
+                    &bsdf,
+                    &frame,
+                    wo_local,
+                    u_light,
+                    u_point,
+                    &mut light_memo,
+                    counts,
                 );
         } else {
             // No light sample here (BSDF integrator, delta vertex): keep the
@@ -341,13 +363,14 @@ fn emitter_hit_weight(
     prim: u32,
     p_hit: Vec3,
     bsdf_pdf: f32,
+    light_memo: &mut LightMemo,
 ) -> f32 {
     if scene.lights.light_of_prim(prim).is_none() {
         // Light sampling can never produce this point (zero power): the BSDF
         // strategy is the only one, weight 1.
         return 1.0;
     }
-    let light_pdf = scene.light_pdf_triangle_hit(params.light, sp, prim, p_hit);
+    let light_pdf = scene.light_pdf_triangle_hit(params.light, sp, prim, p_hit, light_memo);
     if !(light_pdf > 0.0) || !light_pdf.is_finite() {
         // Exactly grazing (a set of measure zero; infinite density) or a
         // point the light sampler cannot produce from here.
@@ -372,9 +395,10 @@ fn sample_light(
     wo_local: Vec3,
     u_light: glam::Vec2,
     u_point: glam::Vec2,
+    light_memo: &mut LightMemo,
     counts: &mut RayCounts,
 ) -> Vec3 {
-    let Some(ls) = scene.sample_light(params.light, sp, u_light, u_point) else {
+    let Some(ls) = scene.sample_light(params.light, sp, u_light, u_point, light_memo) else {
         return Vec3::ZERO; // no light, or a sample that carries none
     };
     if !(ls.pdf > 0.0) {

@@ -44,8 +44,9 @@
 //! when bounds are merged the axis of a two-sided operand may be flipped to
 //! the side that gives the smaller cone, and importance uses |cos θ_w|.
 
+use crate::memo::LightMemo;
 use glam::{Quat, Vec2, Vec3};
-use lumis_sampling::projected_triangle::{projected_solid_angle, triangle_above_plane};
+use lumis_sampling::projected_triangle::{CosineSectors, triangle_above_plane};
 use lumis_sampling::spherical_triangle::triangle_solid_angle;
 use std::f32::consts::PI;
 
@@ -425,13 +426,17 @@ impl LeafTriangle {
     /// solid angle ∫cos θ dω when the triangle is wholly above the
     /// receiver's plane (on either side), else radiance × solid angle (an
     /// upper bound: positive wherever the triangle can light `p`).
+    ///
+    /// The projected solid angle is that of the triangle's cosine sectors,
+    /// kept in `memo` for the cosine sampling of the triangle chosen (the
+    /// same Φ bit for bit as `projected_solid_angle`: its sum halved).
     #[inline]
-    fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+    fn importance(&self, light: u32, p: Vec3, n: Vec3, memo: &mut LightMemo) -> f32 {
         let e = if n != Vec3::ZERO {
-            let c = (self.v[0] + self.v[1] + self.v[2]) * (1.0 / 3.0) - p;
-            let up = if n.dot(c) >= 0.0 { n } else { -n };
+            let up = crate::facing_normal(self.v, p, n);
             if triangle_above_plane(self.v, p, up, 0.0) {
-                projected_solid_angle(self.v, p, up)
+                memo.sectors(light, p, up, false, || CosineSectors::new(self.v, p, up))
+                    .map_or(0.0, |s| s.phi)
             } else {
                 triangle_solid_angle(self.v, p)
             }
@@ -658,6 +663,7 @@ impl LightBvh {
         if self.nodes.is_empty() {
             return None;
         }
+        let memo = &mut LightMemo::new();
         let mut stream = Stream::new(u);
         let mut uc = u.x;
         let mut pmf = 1.0f32;
@@ -678,7 +684,7 @@ impl LightBvh {
                 return Some((light, pmf * q));
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let (cl, cr) = self.child_importances(l, r, p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n, memo);
             let total = cl + cr;
             if !(total > 0.0) {
                 return None;
@@ -715,6 +721,9 @@ impl LightBvh {
     /// the first decision where P or min(q, 1 − q) is below
     /// [`REUSE_MIN_PROBABILITY`] (1/16): every decision's relative error stays
     /// below 2^-16.
+    ///
+    /// `memo` keeps the sibling importances for this receiver's
+    /// [`LightBvh::pmf`] (see [`LightMemo`]).
     #[inline]
     pub fn sample_reusing(
         &self,
@@ -722,6 +731,7 @@ impl LightBvh {
         n: Vec3,
         u_sel: Vec2,
         u_reuse: f32,
+        memo: &mut LightMemo,
     ) -> Option<(u32, f32, f32)> {
         if self.nodes.is_empty() {
             return None;
@@ -746,7 +756,7 @@ impl LightBvh {
                 return Some((light, pmf * q, u));
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let (cl, cr) = self.child_importances(l, r, p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n, memo);
             let total = cl + cr;
             if !(total > 0.0) {
                 return None;
@@ -771,9 +781,11 @@ impl LightBvh {
     }
 
     /// The probability with which [`LightBvh::sample`] selects `light` for
-    /// the receiver (`p`, `n`); 0 if it is not in the tree.
+    /// the receiver (`p`, `n`); 0 if it is not in the tree. `memo` keeps the
+    /// sibling importances of this receiver (see [`LightMemo`]): pass the one
+    /// the receiver's light sample used.
     #[inline]
-    pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {
+    pub fn pmf(&self, p: Vec3, n: Vec3, light: u32, memo: &mut LightMemo) -> f32 {
         let Some(&trail) = self.trail.get(light as usize) else {
             return 0.0;
         };
@@ -796,7 +808,7 @@ impl LightBvh {
                 return pmf * self.power_share_in(i, light);
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
-            let (cl, cr) = self.child_importances(l, r, p, n);
+            let (cl, cr) = self.child_importances(l, r, p, n, memo);
             let total = cl + cr;
             if !(total > 0.0) {
                 return 0.0;
@@ -836,7 +848,32 @@ impl LightBvh {
     /// bounds' ([`QueryBounds::importance`]), refined by the triangles
     /// themselves when both are triangle leaves (see `set_triangles`).
     #[inline]
-    fn child_importances(&self, l: usize, r: usize, p: Vec3, n: Vec3) -> (f32, f32) {
+    fn child_importances(
+        &self,
+        l: usize,
+        r: usize,
+        p: Vec3,
+        n: Vec3,
+        memo: &mut LightMemo,
+    ) -> (f32, f32) {
+        if let Some(v) = memo.cached_child_importances(l, p, n) {
+            return v;
+        }
+        let v = self.child_importances_uncached(l, r, p, n, memo);
+        memo.keep_child_importances(l, p, n, v);
+        v
+    }
+
+    /// [`LightBvh::child_importances`] past the memo's slot for the pair
+    /// (the triangles' sectors still go through it).
+    fn child_importances_uncached(
+        &self,
+        l: usize,
+        r: usize,
+        p: Vec3,
+        n: Vec3,
+        memo: &mut LightMemo,
+    ) -> (f32, f32) {
         let cl = self.query[l].importance(p, n);
         let cr = self.query[r].importance(p, n);
         let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
@@ -849,7 +886,8 @@ impl LightBvh {
                 // Only where a triangle looks large: far away the bounds are
                 // close to exact and the projected solid angles not worth
                 // their cost.
-                let (el, er) = (a.importance(p, n), b.importance(p, n));
+                let el = a.importance(nl.child_or_light, p, n, memo);
+                let er = b.importance(nr.child_or_light, p, n, memo);
                 if el > 0.0 && er > 0.0 {
                     return (el, er);
                 }

@@ -38,10 +38,12 @@ use lumis_sampling::spherical_triangle::{
 use lumis_sampling::triangle::sample_triangle;
 
 pub mod bvh;
+pub mod memo;
 pub mod options;
 pub mod power;
 
 pub use bvh::{LightBounds, LightBvh, QueryBounds};
+pub use memo::LightMemo;
 pub use options::{LightOptions, LightSampling, LightSelection, ParseLightOptionError};
 pub use power::PowerSelector;
 
@@ -220,6 +222,14 @@ pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
     if d2 > r2 { r2 / d2 } else { f32::INFINITY }
 }
 
+/// `n` or `−n`, whichever faces the centroid of triangle `v` from `p`: the
+/// side of the receiver's plane a (two-sided) receiver sees the triangle on.
+#[inline]
+pub(crate) fn facing_normal(v: [Vec3; 3], p: Vec3, n: Vec3) -> Vec3 {
+    let to_centroid = (v[0] + v[1] + v[2]) * (1.0 / 3.0) - p;
+    if n.dot(to_centroid) >= 0.0 { n } else { -n }
+}
+
 /// Whether `p` is within [`MIN_PLANE_DISTANCE`] × the longest edge of the
 /// plane of triangle `v` (unit normal `n`), where its spherical triangle
 /// degenerates towards a lune: neither spherical nor cosine sampling is used
@@ -365,9 +375,10 @@ impl LightSampler {
         sp: &ShadingPoint,
         u_sel: Vec2,
         u_pt: Vec2,
+        memo: &mut LightMemo,
     ) -> Option<(u32, f32, Vec2)> {
         if opts.selection == LightSelection::Bvh {
-            let (l, pmf, y) = self.bvh.sample_reusing(sp.p, sp.ns, u_sel, u_pt.y)?;
+            let (l, pmf, y) = self.bvh.sample_reusing(sp.p, sp.ns, u_sel, u_pt.y, memo)?;
             return Some((l, pmf, Vec2::new(u_pt.x, y)));
         }
         let (l, pmf) = self.select(opts, sp, u_sel)?;
@@ -378,9 +389,22 @@ impl LightSampler {
     /// (what [`LightSampler::select`] reports for it).
     #[inline]
     pub fn pmf(&self, opts: LightOptions, sp: &ShadingPoint, light: u32) -> f32 {
+        self.pmf_memo(opts, sp, light, &mut LightMemo::new())
+    }
+
+    /// [`LightSampler::pmf`], keeping what it computes for this receiver in
+    /// `memo` (see [`LightMemo`]).
+    #[inline]
+    pub fn pmf_memo(
+        &self,
+        opts: LightOptions,
+        sp: &ShadingPoint,
+        light: u32,
+        memo: &mut LightMemo,
+    ) -> f32 {
         match opts.selection {
             LightSelection::Power => self.power_sel.pmf(light) as f32,
-            LightSelection::Bvh => self.bvh.pmf(sp.p, sp.ns, light),
+            LightSelection::Bvh => self.bvh.pmf(sp.p, sp.ns, light, memo),
         }
     }
 
@@ -402,12 +426,28 @@ impl LightSampler {
         u_sel: Vec2,
         u_pt: Vec2,
     ) -> Option<LightSample> {
-        let (light, pmf, u_pt) = self.select_reusing(opts, sp, u_sel, u_pt)?;
+        self.sample_memo(opts, mesh, sp, u_sel, u_pt, &mut LightMemo::new())
+    }
+
+    /// [`LightSampler::sample`], keeping what it computes for this receiver
+    /// in `memo`, for the receiver's [`LightSampler::pdf_triangle_hit_memo`]
+    /// (see [`LightMemo`]); the same sample bit for bit.
+    #[inline]
+    pub fn sample_memo(
+        &self,
+        opts: LightOptions,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        u_sel: Vec2,
+        u_pt: Vec2,
+        memo: &mut LightMemo,
+    ) -> Option<LightSample> {
+        let (light, pmf, u_pt) = self.select_reusing(opts, sp, u_sel, u_pt, memo)?;
         if !(pmf > 0.0) {
             return None;
         }
         let &Light::Triangle { prim } = self.lights.get(light as usize)?;
-        self.sample_triangle(opts, mesh, sp, light, prim, pmf, u_pt)
+        self.sample_triangle(opts, mesh, sp, light, prim, pmf, u_pt, memo)
     }
 
     /// Solid-angle density of direction `wi` towards triangle `v` (solid
@@ -434,13 +474,17 @@ impl LightSampler {
     /// triangle (or its part) in it.
     /// A function of the receiver and the triangle only, so that sampling
     /// and `pdf_triangle_hit` take the same branch.
+    /// `memo` keeps the sectors per triangle light and receiver (see
+    /// [`LightMemo`]).
     #[inline]
-    fn cosine_sampling(
+    fn cosine_sampling<'m>(
         opts: LightOptions,
+        light: u32,
         v: [Vec3; 3],
         n: Vec3,
         sp: &ShadingPoint,
-    ) -> Option<(Vec3, CosineSectors)> {
+        memo: &'m mut LightMemo,
+    ) -> Option<(Vec3, &'m CosineSectors)> {
         if opts.sampling != LightSampling::SolidAngle || !sp.cos_warp || sp.ns == Vec3::ZERO {
             return None;
         }
@@ -451,17 +495,13 @@ impl LightSampler {
         if size < 0.049 {
             return None;
         }
-        let to_centroid = (v[0] + v[1] + v[2]) * (1.0 / 3.0) - sp.p;
-        let up = if sp.ns.dot(to_centroid) >= 0.0 {
-            sp.ns
-        } else {
-            -sp.ns
-        };
+        let up = facing_normal(v, sp.p, sp.ns);
         if triangle_above_plane(v, sp.p, up, COSINE_MIN_ELEVATION) {
             if size < 0.19 {
                 return None;
             }
-            let sectors = CosineSectors::new(v, sp.p, up)?;
+            let sectors =
+                memo.sectors(light, sp.p, up, false, || CosineSectors::new(v, sp.p, up))?;
             return (sectors.phi >= MIN_COSINE_FORM_FACTOR * std::f32::consts::PI)
                 .then_some((up, sectors));
         }
@@ -477,7 +517,9 @@ impl LightSampler {
         if near_plane(v, n, sp.p) {
             return None;
         }
-        let sectors = CosineSectors::new_clipped(v, sp.p, sp.ns)?;
+        let sectors = memo.sectors(light, sp.p, sp.ns, true, || {
+            CosineSectors::new_clipped(v, sp.p, sp.ns)
+        })?;
         (sectors.phi >= MIN_CLIPPED_COSINE_FORM_FACTOR * std::f32::consts::PI)
             .then_some((sp.ns, sectors))
     }
@@ -575,15 +617,15 @@ impl LightSampler {
         prim: u32,
         pmf: f32,
         u_pt: Vec2,
+        memo: &mut LightMemo,
     ) -> Option<LightSample> {
         if prim as usize >= mesh.triangles.len() {
             return None;
         }
         let n = self.normal[light as usize];
         let v = mesh.vertices(prim);
-        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, self.normal[light as usize], sp)
-        {
-            return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, &sectors, u_pt);
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, memo) {
+            return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, sectors, u_pt);
         }
         let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
         let spherical = Self::use_spherical(opts, omega);
@@ -652,6 +694,23 @@ impl LightSampler {
         prim: u32,
         p_hit: Vec3,
     ) -> f32 {
+        self.pdf_triangle_hit_memo(opts, mesh, sp, prim, p_hit, &mut LightMemo::new())
+    }
+
+    /// [`LightSampler::pdf_triangle_hit`], reading and keeping in `memo`
+    /// what the receiver's light sample ([`LightSampler::sample_memo`] with
+    /// the same memo) computed (see [`LightMemo`]); the same density bit
+    /// for bit.
+    #[inline]
+    pub fn pdf_triangle_hit_memo(
+        &self,
+        opts: LightOptions,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        prim: u32,
+        p_hit: Vec3,
+        memo: &mut LightMemo,
+    ) -> f32 {
         let Some(light) = self.light_of_prim(prim) else {
             return 0.0;
         };
@@ -668,13 +727,13 @@ impl LightSampler {
             let pdf = pdf_area * dist_sq / abs_cos_y;
             return if pdf.is_nan() { 0.0 } else { pdf };
         }
-        let pmf = self.pmf(opts, sp, light);
+        let pmf = self.pmf_memo(opts, sp, light, memo);
         if !(pmf > 0.0) || prim as usize >= mesh.triangles.len() {
             return 0.0;
         }
         let v = mesh.vertices(prim);
-        if let Some((up, sectors)) = Self::cosine_sampling(opts, v, self.normal[light as usize], sp)
-        {
+        let n = self.normal[light as usize];
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, memo) {
             let cos = (d / dist_sq.sqrt()).dot(up);
             let pdf = pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
             return if pdf.is_nan() { 0.0 } else { pdf };

@@ -5,7 +5,9 @@
 
 use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
-use lumis_lights::{LightOptions, LightSampler, LightSampling, LightSelection, ShadingPoint};
+use lumis_lights::{
+    LightMemo, LightOptions, LightSampler, LightSampling, LightSelection, ShadingPoint,
+};
 use lumis_materials::{Bsdf, Material};
 use lumis_sampling::chi2::{chi2_test, sidak_alpha};
 use lumis_sampling::rng::Pcg32;
@@ -134,7 +136,7 @@ fn reusing_selection_matches_pmf_and_returns_a_fresh_uniform() {
         let mut rng = Pcg32::new(101 + k as u64, 5);
         for _ in 0..samples {
             let (u_sel, u_pt) = (rng.next_2d(), rng.next_2d());
-            match ls.select_reusing(opts, sp, u_sel, u_pt) {
+            match ls.select_reusing(opts, sp, u_sel, u_pt, &mut LightMemo::new()) {
                 Some((l, pmf, u)) => {
                     let p = ls.pmf(opts, sp, l);
                     assert!((pmf - p).abs() <= 1e-5 * p, "{pmf} vs {p}");
@@ -293,7 +295,7 @@ fn pmf_digest(bvh: &lumis_lights::bvh::LightBvh, lights: usize) -> u64 {
         let light = rng.next_u32() % lights as u32;
         let sel = bvh.sample(p, Vec3::Y, rng.next_2d());
         for x in [
-            bvh.pmf(p, Vec3::Y, light).to_bits() as u64,
+            bvh.pmf(p, Vec3::Y, light, &mut LightMemo::new()).to_bits() as u64,
             sel.map_or(u64::MAX, |(l, q)| ((l as u64) << 32) | q.to_bits() as u64),
         ] {
             h = (h ^ x).wrapping_mul(0x0100_0000_01b3);
@@ -381,7 +383,9 @@ fn truncated_descent_follows_its_pmf() {
             for _ in 0..samples {
                 let (u1, u2) = (rng.next_2d(), rng.next_2d());
                 let (l, p) = if reuse {
-                    let (l, p, _) = ls.select_reusing(opts, sp, u1, u2).expect("a light");
+                    let (l, p, _) = ls
+                        .select_reusing(opts, sp, u1, u2, &mut LightMemo::new())
+                        .expect("a light");
                     (l, p)
                 } else {
                     ls.select(opts, sp, u1).expect("a light")
@@ -396,4 +400,102 @@ fn truncated_descent_follows_its_pmf() {
             assert!(o.passes(alpha), "point {k}, reuse {reuse}: {o:?}");
         }
     }
+}
+
+/// One memo, carried across receivers and questions as the path loop carries
+/// it (a light sample, then the density of a hit), changes no answer by a
+/// bit: on many small lights plus a quad lamp far larger than its height
+/// above the receivers (whose sectors the memo keeps), in every mode.
+#[test]
+fn memo_changes_no_sample_and_no_density() {
+    let (mut mesh, mut materials) = many_lights(60, 3);
+    let base = mesh.positions.len() as u32;
+    let h = 0.5;
+    mesh.positions.extend([
+        Vec3::new(-6.0, h, -6.0),
+        Vec3::new(6.0, h, -6.0),
+        Vec3::new(6.0, h, 6.0),
+        Vec3::new(-6.0, h, 6.0),
+    ]);
+    mesh.normals.extend([Vec3::ZERO; 4]);
+    mesh.uvs.extend([Vec2::ZERO; 4]);
+    mesh.triangles.push([base, base + 1, base + 2]);
+    mesh.triangles.push([base, base + 2, base + 3]);
+    let lamp = materials.len() as u32;
+    materials.push(Material {
+        emission: Vec3::splat(50.0),
+        ..Material::new(
+            "lamp",
+            Bsdf::Diffuse {
+                albedo: Vec3::splat(0.5),
+            },
+        )
+    });
+    mesh.material.extend([lamp, lamp]);
+    mesh.object.extend([3, 3]);
+    let ls = LightSampler::build(&mesh, &materials);
+    let emitters: Vec<u32> = (0..mesh.len() as u32)
+        .filter(|&p| ls.light_of_prim(p).is_some())
+        .collect();
+    let mut rng = Pcg32::new(11, 4);
+    let mut receivers = points();
+    for _ in 0..40 {
+        // Under the lamp, facing it, sideways (the lamp crosses the plane)
+        // and away; two normals at each point and two points per normal, so
+        // that a key missing either would be caught.
+        let p = Vec3::new(rng.next_f32() * 8.0 - 4.0, rng.next_f32() * 0.6 - 0.2, 0.3);
+        let q = p + Vec3::new(0.0, 0.0, 0.25);
+        let n = Vec3::new(
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+        )
+        .normalize_or(Vec3::Y);
+        let m = Vec3::new(
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+        )
+        .normalize_or(Vec3::X);
+        for (p, n) in [(p, n), (p, m), (q, n), (p, n)] {
+            receivers.push(ShadingPoint {
+                p,
+                p_error: Vec3::ZERO,
+                n,
+                ns: n,
+                cos_warp: true,
+            });
+        }
+    }
+    let mut checked = 0;
+    for sampling in LightSampling::ALL {
+        for selection in LightSelection::ALL {
+            let opts = LightOptions {
+                sampling,
+                selection,
+            };
+            let mut memo = LightMemo::new();
+            for sp in &receivers {
+                for _ in 0..12 {
+                    let (u1, u2) = (rng.next_2d(), rng.next_2d());
+                    let fresh = ls.sample(opts, &mesh, sp, u1, u2);
+                    let kept = ls.sample_memo(opts, &mesh, sp, u1, u2, &mut memo);
+                    assert_eq!(format!("{fresh:?}"), format!("{kept:?}"), "{opts:?} {sp:?}");
+                    // The sampled point, then a point of any emitter (most
+                    // often another triangle than the one sampled).
+                    let other = emitters[rng.next_u32() as usize % emitters.len()];
+                    let b = lumis_sampling::triangle::sample_triangle_barycentric(rng.next_2d());
+                    let (q, _, _) = mesh.point_on(other, b);
+                    let hits = fresh.map(|s| (s.prim, s.p)).into_iter().chain([(other, q)]);
+                    for (prim, q) in hits {
+                        let a = ls.pdf_triangle_hit(opts, &mesh, sp, prim, q);
+                        let b = ls.pdf_triangle_hit_memo(opts, &mesh, sp, prim, q, &mut memo);
+                        assert_eq!(a.to_bits(), b.to_bits(), "{opts:?} {sp:?} prim {prim}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 10_000, "{checked}");
 }

@@ -51,7 +51,7 @@ use lumis_sampling::alias::AliasTable;
 
 use crate::environment::{EnvSample, Environment};
 use crate::lights::{
-    LightBounds, LightOptions, LightSample, LightSampler, LightSelection, QueryBounds,
+    LightBounds, LightMemo, LightOptions, LightSample, LightSampler, LightSelection, QueryBounds,
     ShadingPoint, luminance,
 };
 use crate::punctual_light::{PunctualLight, PunctualSample};
@@ -323,7 +323,8 @@ impl LightSelector {
         Some((self.entries[i], p))
     }
 
-    /// Draw a light sample from the point `sp` (see the module docs for the numbers).
+    /// Draw a light sample from the point `sp` (see the module docs for the
+    /// numbers); `memo` is the receiver's (see `lumis_lights::LightMemo`).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn sample(
@@ -336,11 +337,12 @@ impl LightSelector {
         sp: &ShadingPoint,
         u_light: Vec2,
         u_point: Vec2,
+        memo: &mut LightMemo,
     ) -> Option<AnyLightSample> {
         let (entry, select) = self.select(opts, sp, u_light, u_point)?;
         match entry {
             LightEntry::Triangles => triangles
-                .sample(opts, mesh, sp, u_light, u_point)
+                .sample_memo(opts, mesh, sp, u_light, u_point, memo)
                 .map(|sample| AnyLightSample::Triangle { sample, select }),
             LightEntry::Punctual(k) => punctual
                 .get(k as usize)?

@@ -62,7 +62,7 @@ pub use environment::{EnvSample, Environment};
 pub use envmap::{EnvOptions, EnvSource};
 /// The light crate, re-exported: `lumis_scene::lights::…` keeps working.
 pub use lumis_lights as lights;
-pub use lumis_lights::{LightOptions, LightSample, LightSampler, ShadingPoint};
+pub use lumis_lights::{LightMemo, LightOptions, LightSample, LightSampler, ShadingPoint};
 pub use parts::{MAX_COORDINATE, MAX_RADIANCE, MAX_RELIABLE_COORDINATE, MIN_RELIABLE_SIZE};
 pub use punctual_light::{PunctualLight, PunctualSample};
 pub use shading::alpha_hash;
@@ -264,6 +264,8 @@ impl Scene {
     /// Solid-angle density with which [`Scene::sample_light`] would produce
     /// the point `p_hit` of the emissive triangle `prim` from `sp` (every
     /// selection probability included; 0 for a triangle that is no light).
+    /// `memo` is the one `sp`'s light sample used, if any (a fresh one
+    /// otherwise): it spares the work that sample did (`LightMemo`).
     #[inline]
     pub fn light_pdf_triangle_hit(
         &self,
@@ -271,9 +273,10 @@ impl Scene {
         sp: &ShadingPoint,
         prim: u32,
         p_hit: Vec3,
+        memo: &mut LightMemo,
     ) -> f32 {
         self.lights
-            .pdf_triangle_hit(opts, &self.mesh, sp, prim, p_hit)
+            .pdf_triangle_hit_memo(opts, &self.mesh, sp, prim, p_hit, memo)
             * self.light_selector.p_triangles(opts, sp)
     }
 
@@ -348,7 +351,9 @@ impl Scene {
     /// the environment. The sample's `pdf` includes every selection
     /// probability (for a punctual light it is that probability alone); the
     /// radiance of triangle lights is filled in here (the scene owns the
-    /// materials and emissive textures).
+    /// materials and emissive textures). `memo` keeps what the triangles'
+    /// sampler computed for `sp`, for [`Scene::light_pdf_triangle_hit`] of
+    /// an emitter hit from `sp` (`LightMemo`): one per path.
     #[inline]
     pub fn sample_light(
         &self,
@@ -356,6 +361,7 @@ impl Scene {
         sp: &ShadingPoint,
         u_sel: glam::Vec2,
         u_pt: glam::Vec2,
+        memo: &mut LightMemo,
     ) -> Option<LightSample> {
         let any = self.light_selector.sample(
             &self.lights,
@@ -366,6 +372,7 @@ impl Scene {
             sp,
             u_sel,
             u_pt,
+            memo,
         )?;
         Some(match any {
             AnyLightSample::Triangle { mut sample, select } => {

@@ -1,0 +1,130 @@
+//! [`LightMemo`]: what one vertex's light sample computed, kept for the MIS
+//! density of the emitter that the vertex's BSDF-sampled ray hits.
+//!
+//! Under MIS the path loop asks two questions at every non-delta vertex: a
+//! light sample ([`crate::LightSampler::sample_memo`]) and, when the BSDF ray
+//! lands on an emitter, the density with which that sample could have
+//! produced the hit ([`crate::LightSampler::pdf_triangle_hit_memo`]). Both
+//! walk the light BVH from the same receiver (`p`, `ns`) and, for a big lamp,
+//! build the same projected solid angles and cosine sectors: under a lamp
+//! that fills the sky, most BSDF rays hit it, and the second question
+//! repeated the first one's most expensive work (a profile of `huge-lamp`:
+//! light sampling 40 % of an MIS render, triangle importances and sectors
+//! more than half of that).
+//!
+//! The memo holds the results of two pure functions of the receiver, keyed
+//! by every input they read except the light sampler itself, so a result
+//! from the memo is bit for bit the one a recomputation would give:
+//! - the importances of two sibling children of the light BVH
+//!   (`LightBvh::child_importances`), keyed by the node and the receiver's
+//!   `p` and `n`;
+//! - the cosine sectors of a triangle light
+//!   (`lumis_sampling::projected_triangle::CosineSectors`), whole or clipped
+//!   at the receiver's horizon, keyed by the light, the receiver's `p` and
+//!   the normal: the descent's last decision takes their Φ as the
+//!   triangles' importances, and cosine sampling of the chosen triangle (or
+//!   the density of the one hit) then finds its sectors built.
+//!
+//! A memo belongs to one [`crate::LightSampler`] and one
+//! [`crate::LightOptions`] (keys name neither): make one per path and do
+//! not carry it to another scene or other options.
+//! It is plain data, about 1 KiB, on the stack; a miss costs a comparison.
+
+use glam::Vec3;
+use lumis_sampling::projected_triangle::CosineSectors;
+
+/// Receiver key: the bits of a point and a direction.
+type PointKey = [u32; 6];
+
+#[inline(always)]
+fn point_key(p: Vec3, n: Vec3) -> PointKey {
+    [
+        p.x.to_bits(),
+        p.y.to_bits(),
+        p.z.to_bits(),
+        n.x.to_bits(),
+        n.y.to_bits(),
+        n.z.to_bits(),
+    ]
+}
+
+/// Slots of the sibling-importance memo (direct-mapped by node index). A
+/// descent of the sampled light and the pmf descent of the light that was
+/// hit share their first levels; eight slots hold a path of eight levels.
+const BVH_SLOTS: usize = 8;
+/// Slots of the sectors memo: a quad lamp's two triangles (by light index),
+/// each whole and clipped at the receiver's horizon.
+const SECTOR_SLOTS: usize = 4;
+
+/// Kept results of one receiver's light queries (module docs).
+#[derive(Clone, Debug)]
+pub struct LightMemo {
+    /// `(left child + 1, receiver)`: 0 marks an empty slot.
+    bvh_key: [(u32, PointKey); BVH_SLOTS],
+    bvh_value: [(f32, f32); BVH_SLOTS],
+    /// `(light + 1, receiver's p and the normal, clipped)`: 0 marks an
+    /// empty slot.
+    sector_key: [(u32, PointKey, bool); SECTOR_SLOTS],
+    sector_value: [Option<CosineSectors>; SECTOR_SLOTS],
+}
+
+impl Default for LightMemo {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LightMemo {
+    /// An empty memo.
+    #[inline]
+    pub fn new() -> LightMemo {
+        LightMemo {
+            bvh_key: [(0, [0; 6]); BVH_SLOTS],
+            bvh_value: [(0.0, 0.0); BVH_SLOTS],
+            sector_key: [(0, [0; 6], false); SECTOR_SLOTS],
+            sector_value: [None; SECTOR_SLOTS],
+        }
+    }
+
+    /// The kept importances of the children of the node whose left child
+    /// is `l`, seen from (`p`, `n`), if any.
+    #[inline]
+    pub(crate) fn cached_child_importances(
+        &self,
+        l: usize,
+        p: Vec3,
+        n: Vec3,
+    ) -> Option<(f32, f32)> {
+        let slot = l % BVH_SLOTS;
+        (self.bvh_key[slot] == (l as u32 + 1, point_key(p, n))).then(|| self.bvh_value[slot])
+    }
+
+    /// Keeps `value` as those importances.
+    #[inline]
+    pub(crate) fn keep_child_importances(&mut self, l: usize, p: Vec3, n: Vec3, value: (f32, f32)) {
+        let slot = l % BVH_SLOTS;
+        self.bvh_key[slot] = (l as u32 + 1, point_key(p, n));
+        self.bvh_value[slot] = value;
+    }
+
+    /// The cosine sectors of triangle light `light` seen from `p` about the
+    /// unit normal `n`, of the whole triangle or (`clipped`) of its part
+    /// above the plane: from the memo, or computed by `compute` and kept.
+    #[inline]
+    pub(crate) fn sectors(
+        &mut self,
+        light: u32,
+        p: Vec3,
+        n: Vec3,
+        clipped: bool,
+        compute: impl FnOnce() -> Option<CosineSectors>,
+    ) -> Option<&CosineSectors> {
+        let key = (light.wrapping_add(1), point_key(p, n), clipped);
+        let slot = 2 * (light as usize % 2) + clipped as usize;
+        if key.0 == 0 || self.sector_key[slot] != key {
+            self.sector_value[slot] = compute();
+            self.sector_key[slot] = key;
+        }
+        self.sector_value[slot].as_ref()
+    }
+}
