@@ -45,7 +45,7 @@
 //! the side that gives the smaller cone, and importance uses |cos θ_w|.
 
 use crate::memo::LightMemo;
-use glam::{Quat, Vec2, Vec3};
+use glam::{Quat, Vec2, Vec3, Vec4};
 use lumis_sampling::projected_triangle::{CosineSectors, triangle_above_plane};
 use lumis_sampling::spherical_triangle::triangle_solid_angle;
 use std::f32::consts::PI;
@@ -348,6 +348,81 @@ impl QueryBounds {
         } else {
             0.0
         }
+    }
+}
+
+impl QueryBounds {
+    /// [`QueryBounds::importance`] of two bounds at once, in the lanes of
+    /// one 4-wide vector (`a`, `b`, `a`, `b`): the descent's every decision
+    /// weighs two siblings, and their five square roots and two divisions
+    /// each were a quarter of an MIS render of veach-mis and many-lights.
+    /// The lanes run the scalar function's operations in its order, so each
+    /// result equals it (`importance_pair_is_importance`).
+    #[inline]
+    pub fn importance_pair(a: &QueryBounds, b: &QueryBounds, p: Vec3, n: Vec3) -> (f32, f32) {
+        let lanes = |f: fn(&QueryBounds) -> f32| {
+            let (x, y) = (f(a), f(b));
+            Vec4::new(x, y, x, y)
+        };
+        let zero = Vec4::ZERO;
+        let one = Vec4::ONE;
+        let safe_sqrt = |x: Vec4| x.max(zero).sqrt();
+        // cos(max(0, θ_a − θ_b)) and sin(…) from sines and cosines.
+        let cos_sub = |sin_a: Vec4, cos_a: Vec4, sin_b: Vec4, cos_b: Vec4| {
+            Vec4::select(cos_a.cmpgt(cos_b), one, cos_a * cos_b + sin_a * sin_b)
+        };
+        let sin_sub = |sin_a: Vec4, cos_a: Vec4, sin_b: Vec4, cos_b: Vec4| {
+            Vec4::select(cos_a.cmpgt(cos_b), zero, sin_a * cos_b - cos_a * sin_b)
+        };
+        let vx = Vec4::splat(p.x) - lanes(|q| q.centroid.x);
+        let vy = Vec4::splat(p.y) - lanes(|q| q.centroid.y);
+        let vz = Vec4::splat(p.z) - lanes(|q| q.centroid.z);
+        let dc2 = vx * vx + vy * vy + vz * vz;
+        let d2 = dc2.max(lanes(|q| q.d2_min));
+        let inv = one / dc2.sqrt();
+        let r2 = lanes(|q| q.r2);
+        // `v.normalize_or_zero()` is v·inv where inv is finite and positive.
+        let finite = inv.is_finite_mask();
+        let unit = finite & inv.cmpgt(zero);
+        let (wx, wy, wz) = (
+            Vec4::select(unit, vx * inv, zero),
+            Vec4::select(unit, vy * inv, zero),
+            Vec4::select(unit, vz * inv, zero),
+        );
+        let outside = dc2.cmpgt(r2) & finite;
+        let s2 = r2 * inv * inv;
+        let cos_b = Vec4::select(outside, safe_sqrt(one - s2), Vec4::splat(-1.0));
+        let sin_b = Vec4::select(outside, safe_sqrt(s2), zero);
+        let mut cos_w = lanes(|q| q.w.x) * wx + lanes(|q| q.w.y) * wy + lanes(|q| q.w.z) * wz;
+        cos_w = Vec4::select(
+            Vec4::new(
+                a.two_sided as u8 as f32,
+                b.two_sided as u8 as f32,
+                a.two_sided as u8 as f32,
+                b.two_sided as u8 as f32,
+            )
+            .cmpgt(zero),
+            cos_w.abs(),
+            cos_w,
+        );
+        let sin_w = safe_sqrt(one - cos_w * cos_w);
+        let (sin_o, cos_o) = (lanes(|q| q.sin_theta_o), lanes(|q| q.cos_theta_o));
+        let cos_x = cos_sub(sin_w, cos_w, sin_o, cos_o);
+        let sin_x = sin_sub(sin_w, cos_w, sin_o, cos_o);
+        let cos_p = cos_sub(sin_x, cos_x, sin_b, cos_b);
+        let lit = cos_p.cmpgt(lanes(|q| q.cos_theta_e));
+        let mut importance = lanes(|q| q.phi) * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = (wx * n.x + wy * n.y + wz * n.z).abs();
+            let sin_i = safe_sqrt(one - cos_i * cos_i);
+            importance *= cos_sub(sin_i, cos_i, sin_b, cos_b);
+        }
+        let importance = Vec4::select(
+            lit & importance.is_finite_mask(),
+            importance.max(zero),
+            zero,
+        );
+        (importance.x, importance.y)
     }
 }
 
@@ -874,8 +949,7 @@ impl LightBvh {
         n: Vec3,
         memo: &mut LightMemo,
     ) -> (f32, f32) {
-        let cl = self.query[l].importance(p, n);
-        let cr = self.query[r].importance(p, n);
+        let (cl, cr) = QueryBounds::importance_pair(&self.query[l], &self.query[r], p, n);
         let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
         if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
             let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();

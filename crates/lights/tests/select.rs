@@ -499,3 +499,57 @@ fn memo_changes_no_sample_and_no_density() {
     }
     assert!(checked > 10_000, "{checked}");
 }
+
+/// The two-lane importance of sibling bounds is the scalar one, lane for
+/// lane, over random boxes, cones (one- and two-sided, points, spots, wide
+/// unions) and receivers inside and outside them, with and without a normal.
+#[test]
+fn importance_pair_is_importance() {
+    use lumis_lights::{LightBounds, QueryBounds};
+    let mut rng = Pcg32::new(21, 5);
+    let mut v3 = |s: f32| {
+        Vec3::new(
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+        ) * s
+    };
+    let mut bounds = Vec::new();
+    for k in 0..200 {
+        let o = v3(6.0);
+        let v = [o, o + v3(1.0), o + v3(1.0)];
+        let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or(Vec3::Z);
+        let mut b = match k % 4 {
+            0 => LightBounds::triangle(v, n, 1.0 + k as f32),
+            1 => LightBounds::point(o, 3.0),
+            2 => LightBounds::spot(o, n, 2.0, 0.9, 0.7),
+            _ => LightBounds::triangle(v, n, 0.5).union(&LightBounds::triangle(
+                [v[0] + v3(3.0), v[1], v[2]],
+                -n,
+                2.0,
+            )),
+        };
+        b.two_sided = k % 3 != 0;
+        bounds.push(QueryBounds::new(&b));
+    }
+    let mut compared = 0;
+    for i in 0..bounds.len() {
+        let j = (i * 7 + 3) % bounds.len();
+        for _ in 0..20 {
+            let p = v3(10.0);
+            let n = if compared % 5 == 0 {
+                Vec3::ZERO
+            } else {
+                v3(1.0).normalize_or(Vec3::Y)
+            };
+            let (x, y) = QueryBounds::importance_pair(&bounds[i], &bounds[j], p, n);
+            let (ex, ey) = (bounds[i].importance(p, n), bounds[j].importance(p, n));
+            assert!(
+                x == ex && y == ey,
+                "{i} {j} {p} {n}: ({x}, {y}) vs ({ex}, {ey})"
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared == 4000);
+}
