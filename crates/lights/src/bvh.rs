@@ -47,7 +47,7 @@
 use crate::memo::LightMemo;
 use glam::{Quat, Vec2, Vec3, Vec4};
 use lumis_sampling::projected_triangle::{CosineSectors, triangle_above_plane};
-use lumis_sampling::spherical_triangle::triangle_solid_angle;
+use lumis_sampling::spherical_triangle::{angle_between, triangle_solid_angle};
 use std::f32::consts::PI;
 
 /// Bounds of the light a subtree emits (pbrt-v4 `LightBounds`).
@@ -77,16 +77,6 @@ fn safe_acos(x: f32) -> f32 {
 #[inline]
 fn safe_sqrt(x: f32) -> f32 {
     x.max(0.0).sqrt()
-}
-
-/// Angle between unit vectors, accurate near 0 and π.
-#[inline]
-fn angle_between(a: Vec3, b: Vec3) -> f32 {
-    if a.dot(b) < 0.0 {
-        PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
-    } else {
-        2.0 * ((b - a).length() / 2.0).min(1.0).asin()
-    }
 }
 
 /// cos(max(0, θ_a − θ_b)) from sines and cosines (pbrt-v4 `cosSubClamped`).

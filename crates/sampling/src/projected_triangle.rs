@@ -33,16 +33,7 @@
 
 use glam::{Vec2, Vec3};
 
-/// Angle between two unit vectors, accurate for nearly (anti)parallel ones
-/// (pbrt-v4 `AngleBetween`).
-#[inline]
-fn angle_between(a: Vec3, b: Vec3) -> f32 {
-    if a.dot(b) < 0.0 {
-        std::f32::consts::PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
-    } else {
-        2.0 * ((b - a).length() / 2.0).min(1.0).asin()
-    }
-}
+use crate::spherical_triangle::angle_between;
 
 /// Projected solid angle Φ = ∫ cos θ dω of triangle `v` seen from `p` about
 /// the unit normal `n` (module docs), for a triangle wholly on the side `n`

@@ -19,9 +19,17 @@ use glam::{Vec2, Vec3};
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
 /// Angle between two unit vectors, accurate for nearly (anti)parallel ones
-/// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2)).
+/// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2), or π − 2·asin(|a + b|/2)
+/// past a right angle), where acos(a·b) loses half its digits.
+///
+/// ```
+/// use glam::Vec3;
+/// use lumis_sampling::spherical_triangle::angle_between;
+/// assert!((angle_between(Vec3::X, Vec3::Y) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+/// assert!((angle_between(Vec3::X, -Vec3::X) - std::f32::consts::PI).abs() < 1e-6);
+/// ```
 #[inline]
-fn angle_between(a: Vec3, b: Vec3) -> f32 {
+pub fn angle_between(a: Vec3, b: Vec3) -> f32 {
     if a.dot(b) < 0.0 {
         std::f32::consts::PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
     } else {
