@@ -64,7 +64,7 @@ use std::str::FromStr;
 use std::sync::OnceLock;
 
 use glam::Vec2;
-use sobol_burley::parts::{Int4, hash, hash_int4, owen_scramble_int4_rev, owen_scramble_rev};
+use sobol_burley::parts::{hash, owen_scramble_rev, u32_to_f32_norm};
 
 use crate::rng::{Pcg32, mix64};
 
@@ -99,25 +99,37 @@ fn sobol_bytes() -> &'static SobolBytes {
     })
 }
 
-/// `sobol_burley::sample_4d(index, 0, seed)`, bit for bit, with the
-/// unscrambled point read from two byte tables instead of one XOR per set
-/// index bit (that loop was about half of the sampler's time in a profile
-/// of the path loop). The steps are the crate's, from its `parts` module:
-/// Owen-shuffle the index, take the Sobol point, Owen-scramble each lane
-/// with its own hashed seed (Burley 2020, §3–4). The constants are the
-/// crate's; `sobol_4d_first_set_matches_the_crate` checks all 2^16 indices.
+/// `sobol_burley::sample_4d(index, 0, seed)`, bit for bit, in about half its
+/// time (`cargo bench -p lumis-sampling --bench sampler`: 29 ns against 51
+/// per group, each seed waiting on the last result). The steps are the
+/// crate's, from its `parts` module: Owen-shuffle the index, take the Sobol
+/// point, Owen-scramble each lane with its own hashed seed (Burley 2020,
+/// §3–4). Two things differ:
+/// - the unscrambled point comes from two byte tables instead of one XOR
+///   per set index bit (that loop was about half of the sampler's time in a
+///   profile of the path loop);
+/// - the four lanes are scrambled as four scalar chains: without SSE4.1 the
+///   crate's vector multiplies are emulated in several instructions each,
+///   and the scalar lanes ran 25 % faster than the crate's vector code fed
+///   from the same tables.
+///
+/// The constants are the crate's; `sobol_4d_first_set_matches_the_crate`
+/// checks all 2^16 indices.
 #[inline]
 pub fn sobol_4d_first_set(index: u32, seed: u32) -> [f32; 4] {
     debug_assert!(index < (1 << 16));
     let t = sobol_bytes();
     let rev = owen_scramble_rev(index.reverse_bits(), hash(seed ^ 0x79c6_8e4a));
-    let sobol =
-        Int4::from(t.high[(rev >> 24) as usize]) ^ Int4::from(t.low[((rev >> 16) & 0xff) as usize]);
-    let scramble = Int4::from([seed.wrapping_mul(0x9c8f_2d3b); 4])
-        ^ Int4::from([0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8]);
-    owen_scramble_int4_rev(sobol, hash_int4(scramble))
-        .reverse_bits()
-        .to_f32_norm()
+    let (hi, lo) = (
+        &t.high[(rev >> 24) as usize],
+        &t.low[((rev >> 16) & 0xff) as usize],
+    );
+    let seed = seed.wrapping_mul(0x9c8f_2d3b);
+    let lanes = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
+    std::array::from_fn(|i| {
+        let scrambled = owen_scramble_rev(hi[i] ^ lo[i], hash(seed ^ lanes[i]));
+        u32_to_f32_norm(scrambled.reverse_bits())
+    })
 }
 
 /// Which numbers a [`PixelSampler`] hands out.
