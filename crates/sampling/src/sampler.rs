@@ -220,6 +220,10 @@ pub struct PixelSampler {
     dim: u32,
     /// Sobol: the current group's values in slot order (valid when dim % 4 != 0).
     group: [f32; 4],
+    /// Sobol: group `ahead_group`'s values, computed beside the last group
+    /// (`u32::MAX`: none).
+    ahead: [f32; 4],
+    ahead_group: u32,
     /// Independent: the stream. Sobol: unused.
     rng: Pcg32,
 }
@@ -241,6 +245,8 @@ impl PixelSampler {
                 key: 0,
                 dim: 0,
                 group: [0.0; 4],
+                ahead: [0.0; 4],
+                ahead_group: u32::MAX,
                 rng: Pcg32::for_sample(seed, pixel, sample_index),
             },
             SamplerKind::Sobol => {
@@ -256,6 +262,8 @@ impl PixelSampler {
                     key,
                     dim: 0,
                     group: [0.0; 4],
+                    ahead: [0.0; 4],
+                    ahead_group: u32::MAX,
                     rng: Pcg32::default(),
                 }
             }
@@ -268,10 +276,31 @@ impl PixelSampler {
         self.kind
     }
 
-    /// Computes the Sobol group `g` into `self.group` (slot order). The
-    /// crate's values are k·2^-23, exact in f32 and below 1.
+    /// Computes the Sobol group `g` into `self.group` (slot order).
+    ///
+    /// A group is one long chain of dependent multiplies (about 23 ns), and
+    /// two independent chains run side by side in the time of one: so a
+    /// group not computed yet comes with the next one, kept in `ahead` (the
+    /// BSDF group comes with the light group, the next light group with the
+    /// BSDF group). What a path does not use (the group after its last, a
+    /// delta vertex's light group) costs instructions but no waiting.
     #[inline]
     fn fill_group(&mut self, g: u32) {
+        if g == self.ahead_group {
+            self.group = self.ahead;
+            self.ahead_group = u32::MAX;
+        } else {
+            let (now, next) = (self.sobol_group(g), self.sobol_group(g + 1));
+            self.group = now;
+            self.ahead = next;
+            self.ahead_group = g + 1;
+        }
+    }
+
+    /// Sobol group `g` in slot order. The crate's values are k·2^-23, exact
+    /// in f32 and below 1.
+    #[inline]
+    fn sobol_group(&self, g: u32) -> [f32; 4] {
         let gseed = mix64(self.key ^ u64::from(g).wrapping_mul(0xa076_1d64_78bd_642f));
         if g < SOBOL_GROUPS {
             // Padding (Burley 2020 §5): always the first four Sobol
@@ -282,13 +311,11 @@ impl PixelSampler {
                 _ if g % 2 == 1 => SLOTS_LIGHT,
                 _ => SLOTS_BSDF,
             };
-            self.group = slots.map(|d| p[d]);
+            slots.map(|d| p[d])
         } else {
             // Past the sequence's dimensions: hashed independent numbers.
             let mut r = Pcg32::new(gseed, u64::from(self.index));
-            for v in &mut self.group {
-                *v = r.next_f32();
-            }
+            std::array::from_fn(|_| r.next_f32())
         }
     }
 
