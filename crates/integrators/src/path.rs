@@ -121,7 +121,9 @@ enum BiasKind {
 const RR_START_SEGMENT: u32 = 3;
 
 /// Radiance arriving at the camera along `ray` (the camera ray, already
-/// counted by the caller), estimated by one path.
+/// counted by the caller), estimated by one path. `light_memo` may come from
+/// earlier paths of the same render (`LightMemo`: its keys name the
+/// receiver, so it never answers for another one).
 ///
 /// Draws from `sampler` in the fixed layout of `lumis_sampling::sampler`
 /// (after the camera group): per vertex group A = (light selection 2D,
@@ -135,6 +137,7 @@ pub(crate) fn radiance(
     params: &PathParams,
     mut ray: Ray,
     sampler: &mut PixelSampler,
+    light_memo: &mut LightMemo,
     counts: &mut RayCounts,
 ) -> Vec3 {
     let kind = params.kind;
@@ -148,10 +151,6 @@ pub(crate) fn radiance(
     let mut prev_pdf = 0.0f32;
     // The vertex the current ray left (for the light density of an emitter hit).
     let mut prev_sp = ShadingPoint::at(ray.origin);
-    // What the light sample at `prev_sp` computed, for the MIS density of
-    // the emitter its BSDF ray hits (`LightMemo`; keyed by the receiver, so
-    // one memo serves the whole path).
-    let mut light_memo = LightMemo::new();
     let mut segment = 1u32;
 
     if params.max_depth == 0 {
@@ -189,13 +188,7 @@ pub(crate) fn radiance(
                         1.0
                     } else {
                         emitter_hit_weight(
-                            scene,
-                            params,
-                            &prev_sp,
-                            si.prim,
-                            si.p,
-                            prev_pdf,
-                            &mut light_memo,
+                            scene, params, &prev_sp, si.prim, si.p, prev_pdf, light_memo,
                         )
                     }
                 }
@@ -249,16 +242,7 @@ pub(crate) fn radiance(
             let u_point = glam::Vec2::new(a2, a3);
             l += beta
                 * sample_light(
-                    scene,
-                    params,
-                    &si,
-                    &sp,
-                    &bsdf,
-                    &frame,
-                    wo_local,
-                    u_light,
-                    u_point,
-                    &mut light_memo,
+                    scene, params, &si, &sp, &bsdf, &frame, wo_local, u_light, u_point, light_memo,
                     counts,
                 );
         } else {

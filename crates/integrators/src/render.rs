@@ -380,6 +380,11 @@ fn render_tile(
     tile: &mut Tile,
 ) -> RayCounts {
     let mut counts = RayCounts::default();
+    // What each vertex's light sample computed, for the MIS density of the
+    // emitter its BSDF ray hits. Its answers are pure functions of keys that
+    // name the receiver, so one memo serves every path of the tile (a fresh
+    // one per path cost 3 % on the default scene: it is 1 KiB).
+    let mut light_memo = lumis_scene::LightMemo::new();
     for ty in 0..tile.h {
         let y = tile.y0 + ty;
         for tx in 0..tile.w {
@@ -389,7 +394,14 @@ fn render_tile(
             // Camera group: pixel jitter 2D (2 spare slots).
             let ray = camera.ray(x, y, sampler.next_2d());
             counts.camera += 1;
-            let l = radiance(scene, params, ray, &mut sampler, &mut counts);
+            let l = radiance(
+                scene,
+                params,
+                ray,
+                &mut sampler,
+                &mut light_memo,
+                &mut counts,
+            );
             debug_assert!(l.is_finite(), "non-finite sample {l:?} at pixel ({x}, {y})");
             tile.sum[(ty * tile.w + tx) as usize] += l.as_dvec3();
         }
