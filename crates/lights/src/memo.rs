@@ -26,9 +26,10 @@
 //!   the density of the one hit) then finds its sectors built.
 //!
 //! A memo belongs to one [`crate::LightSampler`] and one
-//! [`crate::LightOptions`] (keys name neither): make one per path and do
-//! not carry it to another scene or other options.
-//! It is plain data, about 1 KiB, on the stack; a miss costs a comparison.
+//! [`crate::LightOptions`] (keys name neither): it may serve any number of
+//! receivers and paths (lumis-integrators keeps one per tile), but must not
+//! be carried to another scene or other options. It is plain data, about
+//! 1 KiB, on the stack; a miss costs a comparison.
 
 use glam::Vec3;
 use lumis_sampling::projected_triangle::CosineSectors;
