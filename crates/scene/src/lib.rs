@@ -353,7 +353,7 @@ impl Scene {
     /// radiance of triangle lights is filled in here (the scene owns the
     /// materials and emissive textures). `memo` keeps what the triangles'
     /// sampler computed for `sp`, for [`Scene::light_pdf_triangle_hit`] of
-    /// an emitter hit from `sp` (`LightMemo`): one per path.
+    /// an emitter hit from `sp` (`LightMemo`; one may serve many paths).
     #[inline]
     pub fn sample_light(
         &self,
