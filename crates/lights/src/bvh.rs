@@ -46,7 +46,9 @@
 
 use crate::memo::LightMemo;
 use glam::{Quat, Vec2, Vec3, Vec4};
-use lumis_sampling::projected_triangle::{CosineSectors, triangle_above_plane};
+use lumis_sampling::projected_triangle::{
+    CosineSectors, projected_solid_angle, triangle_above_plane,
+};
 use lumis_sampling::spherical_triangle::{angle_between, triangle_solid_angle};
 use std::f32::consts::PI;
 
@@ -492,18 +494,22 @@ impl LeafTriangle {
     /// receiver's plane (on either side), else radiance × solid angle (an
     /// upper bound: positive wherever the triangle can light `p`).
     ///
-    /// The projected solid angle is that of the triangle's cosine sectors,
-    /// kept in `memo` for the cosine sampling of the triangle chosen (the
-    /// same Φ bit for bit as `projected_solid_angle`: its sum halved).
+    /// For a triangle of angular size `size` (see `crate::angular_size`)
+    /// large enough to be cosine-sampled, the projected solid angle is that
+    /// of its cosine sectors, kept in `memo` for the cosine sampling of the
+    /// triangle chosen (the same Φ bit for bit as `projected_solid_angle`:
+    /// its sum halved); a smaller one spares the sectors' tangents.
     #[inline]
-    fn importance(&self, light: u32, p: Vec3, n: Vec3, memo: &mut LightMemo) -> f32 {
+    fn importance(&self, light: u32, size: f32, p: Vec3, n: Vec3, memo: &mut LightMemo) -> f32 {
         let e = if n != Vec3::ZERO {
             let up = crate::facing_normal(self.v, p, n);
-            if triangle_above_plane(self.v, p, up, 0.0) {
+            if !triangle_above_plane(self.v, p, up, 0.0) {
+                triangle_solid_angle(self.v, p)
+            } else if size >= crate::COSINE_MIN_ANGULAR_SIZE_WHOLE {
                 memo.sectors(light, p, up, false, || CosineSectors::new(self.v, p, up))
                     .map_or(0.0, |s| s.phi)
             } else {
-                triangle_solid_angle(self.v, p)
+                projected_solid_angle(self.v, p, up)
             }
         } else {
             triangle_solid_angle(self.v, p)
@@ -943,15 +949,16 @@ impl LightBvh {
         let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
         if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
             let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
-            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light))
-                && crate::angular_size(a.v, p).max(crate::angular_size(b.v, p))
-                    >= crate::MIN_SPHERICAL_ANGULAR_SIZE
-            {
+            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
+                let (sa, sb) = (crate::angular_size(a.v, p), crate::angular_size(b.v, p));
                 // Only where a triangle looks large: far away the bounds are
                 // close to exact and the projected solid angles not worth
                 // their cost.
-                let el = a.importance(nl.child_or_light, p, n, memo);
-                let er = b.importance(nr.child_or_light, p, n, memo);
+                if sa.max(sb) < crate::MIN_SPHERICAL_ANGULAR_SIZE {
+                    return (cl, cr);
+                }
+                let el = a.importance(nl.child_or_light, sa, p, n, memo);
+                let er = b.importance(nr.child_or_light, sb, p, n, memo);
                 if el > 0.0 && er > 0.0 {
                     return (el, er);
                 }

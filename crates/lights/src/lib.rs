@@ -207,6 +207,15 @@ pub const MIN_CLIPPED_COSINE_FORM_FACTOR: f32 = 0.05;
 /// sampling for 1.3 % less relMSE at equal rays.
 pub const MIN_SPHERICAL_ANGULAR_SIZE: f32 = 0.04;
 
+/// Below this angular size (r/d)² (see [`angular_size`]) no triangle is
+/// cosine-sampled: F ≤ Ω/π ≤ 2(1 − √(1 − s)) for s = (r/d)² of the bounding
+/// sphere, so F ≥ [`MIN_CLIPPED_COSINE_FORM_FACTOR`] = 0.05 needs s ≥ 0.049.
+pub const COSINE_MIN_ANGULAR_SIZE: f32 = 0.049;
+
+/// The same bound for a triangle wholly above the receiver's plane:
+/// F ≥ [`MIN_COSINE_FORM_FACTOR`] = 0.2 needs s ≥ 0.19.
+pub const COSINE_MIN_ANGULAR_SIZE_WHOLE: f32 = 0.19;
+
 /// (r/d)² of triangle `v` seen from `p`: r the radius of the sphere about its
 /// centroid through the farthest vertex, d the distance to that centroid;
 /// +∞ inside the sphere. An upper bound of the triangle's angular size:
@@ -488,16 +497,14 @@ impl LightSampler {
         if opts.sampling != LightSampling::SolidAngle || !sp.cos_warp || sp.ns == Vec3::ZERO {
             return None;
         }
-        // F ≤ Ω/π ≤ 2(1 − √(1 − s)) for s = (r/d)² of the bounding sphere:
-        // F ≥ 0.2 needs s ≥ 0.19, F ≥ 0.05 needs s ≥ 0.049. A cheap exit for
-        // every small light.
+        // A cheap exit for every small light (COSINE_MIN_ANGULAR_SIZE).
         let size = angular_size(v, sp.p);
-        if size < 0.049 {
+        if size < COSINE_MIN_ANGULAR_SIZE {
             return None;
         }
         let up = facing_normal(v, sp.p, sp.ns);
         if triangle_above_plane(v, sp.p, up, COSINE_MIN_ELEVATION) {
-            if size < 0.19 {
+            if size < COSINE_MIN_ANGULAR_SIZE_WHOLE {
                 return None;
             }
             let sectors =
