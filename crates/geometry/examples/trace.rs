@@ -1,6 +1,6 @@
 //! Traversal timing on a 1.3 M-triangle bumpy sphere (one thread, thread CPU
 //! time): `cargo run --release -p lumis-geometry --example trace`.
-//! `TRACE_PRESET=medium|slow|very_slow`, `TRACE_REPS=n`.
+//! `TRACE_PRESET=medium|slow|very_slow`, `TRACE_REPS=n`, `TRACE_SUB=n`.
 use glam::Vec3;
 use lumis_geometry::test_util::bumpy_sphere;
 use lumis_geometry::{Accel, Ray, TriangleMesh, spawn_ray};
@@ -59,7 +59,13 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
-    let mesh = bumpy_sphere(8, 0.08);
+    // `TRACE_SUB=n`: icosphere subdivisions (8: 1.3 M triangles, 4: 5 k, which
+    // fit in the L2 cache and show the traversal's compute cost alone).
+    let sub = std::env::var("TRACE_SUB")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(8);
+    let mesh = bumpy_sphere(sub, 0.08);
     let t = Instant::now();
     let accel = Accel::build_with_params(&mesh, params);
     eprintln!(
@@ -73,6 +79,15 @@ fn main() {
     );
     let inc = incoherent(&mesh, 100_000);
     let cam = camera(&mesh, 256);
+    // A checksum of every closest hit (triangle and the bits of t), to check
+    // that a traversal change returns the same hits.
+    let sum = inc.iter().chain(&cam).fold(0u64, |s, r| {
+        let h = accel
+            .intersect(r)
+            .map_or(0, |h| (h.prim as u64) << 32 | h.t.to_bits() as u64);
+        s.rotate_left(5) ^ h.wrapping_mul(0x9e37_79b9_7f4a_7c15)
+    });
+    eprintln!("closest-hit checksum {sum:016x}");
     for _ in 0..reps {
         let t = thread_cpu_secs();
         let h = inc.iter().filter(|r| accel.intersect(r).is_some()).count();

@@ -253,7 +253,8 @@ pub fn default_build_params() -> BvhBuildParams {
 #[derive(Clone, Debug, Default)]
 pub struct Accel {
     nodes: Vec<Node8>,
-    /// Leaf triangle data, indexed by BVH primitive slot.
+    /// Leaf triangle data, indexed by BVH primitive slot: each node's leaves
+    /// in turn, in node order (see [`Node8`]).
     tris: Vec<LeafTri>,
     /// `2·extent + 2·max|coordinate|` of the scene bounds, per axis (for the
     /// node-test error bound).
@@ -398,10 +399,10 @@ impl Accel {
         ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
         let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
         drop(bvh2);
-        let nodes = wide::from_cwbvh(&bvh);
+        let (nodes, order) = wide::from_cwbvh(&bvh);
         let mut leaf = crate::huge::vec_with_capacity(bvh.primitive_indices.len());
-        for &i in &bvh.primitive_indices {
-            let prim = ids[i as usize];
+        for &slot in &order {
+            let prim = ids[bvh.primitive_indices[slot as usize] as usize];
             leaf.push(LeafTri::new(mesh.vertices(prim), prim));
         }
         drop(bvh);
@@ -675,8 +676,8 @@ impl Accel {
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let e = (tmin[i], n.child[i]);
-                self.prefetch(e.1);
+                let e = (tmin[i], n.child(i));
+                self.prefetch(n, i);
                 let mut j = k;
                 while j > 0 && hits[j - 1].0 < e.0 {
                     hits[j] = hits[j - 1];
@@ -738,8 +739,8 @@ impl Accel {
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                self.prefetch(n.child[i]);
-                stack.push((0.0, n.child[i]));
+                self.prefetch(n, i);
+                stack.push((0.0, n.child(i)));
             }
             loop {
                 let Some((_, e)) = stack.pop() else {
@@ -765,37 +766,43 @@ impl Accel {
         false
     }
 
-    /// Asks for the data of child reference `child` (a node's two cache
-    /// lines, or a leaf's triangles) to be brought into the cache: children
-    /// are tested as soon as their parent is, and fetching all of them at
-    /// once overlaps their misses.
+    /// Asks for the data of child `i` of `n` to be brought into the cache,
+    /// when it is an inner node: its two cache lines and the triangles of its
+    /// own leaves (see [`Node8`]). Children are tested as soon as their
+    /// parent is, and fetching all of them at once overlaps their misses. A
+    /// leaf child needs nothing: its triangles were asked for with its
+    /// parent node (the root's leaves excepted).
     #[inline(always)]
-    fn prefetch(&self, child: u32) {
+    fn prefetch(&self, n: &Node8, i: usize) {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let (ptr, bytes) = match wide::decode(child) {
-                Ok(node) => (
-                    self.nodes.as_ptr().wrapping_add(node) as *const i8,
-                    std::mem::size_of::<Node8>(),
-                ),
-                Err((first, count)) => (
-                    self.tris.as_ptr().wrapping_add(first) as *const i8,
-                    count * std::mem::size_of::<LeafTri>(),
-                ),
-            };
-            let mut off = 0;
-            while off < bytes {
-                // SAFETY: a prefetch never faults, whatever the address.
-                #[allow(unused_unsafe)]
-                unsafe {
-                    _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(off))
-                };
-                off += 64;
+            if n.inner >> i & 1 == 0 {
+                return;
             }
+            #[inline(always)]
+            fn lines(ptr: *const i8, bytes: usize) {
+                let end = ptr.wrapping_add(bytes);
+                let mut p = ptr.wrapping_sub(ptr as usize & 63);
+                while p < end {
+                    // SAFETY: a prefetch never faults, whatever the address.
+                    #[allow(unused_unsafe)]
+                    unsafe {
+                        _mm_prefetch::<_MM_HINT_T0>(p)
+                    };
+                    p = p.wrapping_add(64);
+                }
+            }
+            let node = self.nodes.as_ptr().wrapping_add(n.child(i) as usize) as *const i8;
+            lines(node, std::mem::size_of::<Node8>());
+            let (first, count) = n.child_tris(i);
+            lines(
+                self.tris.as_ptr().wrapping_add(first) as *const i8,
+                count * std::mem::size_of::<LeafTri>(),
+            );
         }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = child;
+        let _ = (n, i);
     }
 
     /// The filter's verdict on a leaf hit (true for unmarked triangles).

@@ -52,7 +52,22 @@ pub(crate) fn decode(child: u32) -> Result<usize, (usize, usize)> {
     }
 }
 
-/// An 8-wide BVH node: quantised SoA child boxes and child references.
+/// An 8-wide BVH node: quantised SoA child boxes and compact child
+/// references.
+///
+/// The leaf triangles are stored in node order (node 0's leaves, then node
+/// 1's, ...), and the inner children of a node are consecutive nodes, so
+/// their triangle blocks are consecutive too: a node locates, for each inner
+/// child, the child's node *and* the triangles of the child's own leaves.
+/// The traversal prefetches both when it pushes the child, so that a leaf's
+/// triangles are in flight one level before the leaf is reached. Before,
+/// they were fetched when the parent of the leaf was tested, and the leaf
+/// (often the nearest child, popped next) then waited for them: ~18 % of the
+/// closest-hit samples sat on that load for incoherent rays on the 1.3 M
+/// mesh. Measured (`examples/trace.rs`, medians of 30 interleaved runs):
+/// incoherent closest hit ×1.10, any hit ×1.11, camera rays ×1.16, for the
+/// same node size. (A separate per-node table of leaf ranges, looked up at
+/// the push, gained nothing: the lookup missed the cache in turn.)
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(32))]
 pub(crate) struct Node8 {
@@ -63,23 +78,75 @@ pub(crate) struct Node8 {
     pub e: [u8; 3],
     /// Bit `i` set: slot `i` holds a child.
     pub valid: u8,
-    /// Inner child: its node index. Leaf child: [`LEAF`], its slot count and
-    /// first slot (see [`decode`]).
-    pub child: [u32; WIDTH],
+    /// Bit `i` set: slot `i` holds an inner node (else a leaf, if valid).
+    pub inner: u8,
+    pub _pad: [u8; 3],
+    /// Node index of the first inner child.
+    pub node_base: u32,
+    /// First slot of this node's leaf triangles.
+    pub slot_base: u32,
+    /// First slot of the triangles of the inner children's own leaves.
+    pub group_base: u32,
+    /// Leaf child: `count << 5 | offset` (its slots are `slot_base + offset
+    /// ..` , `count` in 1..=3). Inner child: `rank << 5 | tris` (its node is
+    /// `node_base + rank`; its own leaves hold `tris` ≤ 24 triangles).
+    pub meta: [u8; WIDTH],
+    /// Inner child: first slot of its own leaves' triangles, from
+    /// `group_base`.
+    pub group_offset: [u8; WIDTH],
     /// `q[k][i]`: for `k` = 0, 1, 2 the quantised minimum x, y, z of child
     /// `i`, for `k` = 3, 4, 5 its maximum x, y, z (rounded outwards by obvhs).
     pub q: [[u8; WIDTH]; 6],
 }
 
+impl Node8 {
+    /// Child `i`'s reference in the stack format of [`decode`].
+    #[inline(always)]
+    pub(crate) fn child(&self, i: usize) -> u32 {
+        let m = self.meta[i] as u32;
+        let leaf = LEAF | (m >> 5) << LEAF_COUNT_SHIFT | (self.slot_base + (m & 31));
+        let node = self.node_base + (m >> 5);
+        if self.inner >> i & 1 != 0 { node } else { leaf }
+    }
+
+    /// Inner child `i`: the first slot and the number of the triangles of
+    /// its own leaves.
+    #[inline(always)]
+    pub(crate) fn child_tris(&self, i: usize) -> (usize, usize) {
+        (
+            (self.group_base + self.group_offset[i] as u32) as usize,
+            (self.meta[i] & 31) as usize,
+        )
+    }
+}
+
 /// Converts a CWBVH into [`Node8`]s, node for node (same indices, node 0 is
-/// the root), keeping its quantised boxes bit for bit.
+/// the root), keeping its quantised boxes bit for bit. Returns the nodes and
+/// the order of the leaf slots: new slot `s` holds obvhs's primitive slot
+/// `order[s]` (node order, see [`Node8`]).
 ///
 /// # Panics
-/// If a leaf's first slot does not fit in [`MAX_SLOT`] (over 5·10⁸
-/// primitive slots).
-pub(crate) fn from_cwbvh(bvh: &CwBvh) -> Vec<Node8> {
-    let mut out = crate::huge::vec_with_capacity(bvh.nodes.len());
+/// If a slot does not fit in [`MAX_SLOT`] (over 5·10⁸ primitive slots).
+pub(crate) fn from_cwbvh(bvh: &CwBvh) -> (Vec<Node8>, Vec<u32>) {
+    assert!(
+        bvh.primitive_indices.len() <= MAX_SLOT as usize,
+        "too many BVH primitive slots"
+    );
+    // First slot of each node's own leaves, in node order.
+    let mut start = Vec::with_capacity(bvh.nodes.len() + 1);
+    let mut order = Vec::with_capacity(bvh.primitive_indices.len());
     for n in &bvh.nodes {
+        start.push(order.len() as u32);
+        for i in 0..WIDTH {
+            if !n.is_child_empty(i) && n.is_leaf(i) {
+                let (first, count) = n.child_primitives(i);
+                order.extend(first..first + count);
+            }
+        }
+    }
+    start.push(order.len() as u32);
+    let mut out = crate::huge::vec_with_capacity(bvh.nodes.len());
+    for (index, n) in bvh.nodes.iter().enumerate() {
         let mut w = Node8 {
             p: n.p.to_array(),
             e: n.e,
@@ -91,8 +158,13 @@ pub(crate) fn from_cwbvh(bvh: &CwBvh) -> Vec<Node8> {
                 n.child_max_y,
                 n.child_max_z,
             ],
+            node_base: n.child_base_idx,
+            slot_base: start[index],
             ..Default::default()
         };
+        let children = &start[(n.child_base_idx as usize).min(bvh.nodes.len())..];
+        w.group_base = children[0];
+        let (mut leaf_offset, mut rank) = (0u32, 0usize);
         for i in 0..WIDTH {
             if n.is_child_empty(i) {
                 w.q[0][i] = 0;
@@ -100,17 +172,22 @@ pub(crate) fn from_cwbvh(bvh: &CwBvh) -> Vec<Node8> {
                 continue;
             }
             w.valid |= 1 << i;
-            w.child[i] = if n.is_leaf(i) {
-                let (start, count) = n.child_primitives(i);
-                assert!(start <= MAX_SLOT, "too many BVH primitive slots");
-                LEAF | (count << LEAF_COUNT_SHIFT) | start
+            if n.is_leaf(i) {
+                let (_, count) = n.child_primitives(i);
+                w.meta[i] = (count << 5 | leaf_offset) as u8;
+                leaf_offset += count;
             } else {
-                n.child_node_index(i)
-            };
+                debug_assert_eq!(n.child_node_index(i), n.child_base_idx + rank as u32);
+                let tris = children[rank + 1] - children[rank];
+                w.meta[i] = ((rank as u32) << 5 | tris) as u8;
+                w.group_offset[i] = (children[rank] - children[0]) as u8;
+                w.inner |= 1 << i;
+                rank += 1;
+            }
         }
         out.push(w);
     }
-    out
+    (out, order)
 }
 
 /// The instruction set of the node test, chosen once per [`crate::Accel`].
