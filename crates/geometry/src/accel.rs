@@ -262,9 +262,20 @@ pub struct Accel {
     /// Per mesh triangle, one bit: consult the hit filter for it (see
     /// [`Accel::set_filter_mask`]). Empty when no triangle needs a filter.
     filter_bits: Vec<u64>,
+    /// Prefetch children (see [`Accel::prefetch`]): only when the nodes and
+    /// leaf triangles exceed [`PREFETCH_MIN_BYTES`].
+    prefetch: bool,
     isa: Isa,
     build_time: Duration,
 }
+
+/// Smallest structure (nodes + leaf triangles) whose traversal prefetches.
+/// A structure this small stays in the L2 cache (1 MiB per core here), where
+/// the prefetch instructions only cost: a 5 k-triangle mesh (0.3 MB) traced
+/// ~10 % faster without them (incoherent closest hit, 30 interleaved runs),
+/// a 20 k one (1.2 MB) the same with or without, an 80 k one (4.8 MB)
+/// ~13 % slower without.
+const PREFETCH_MIN_BYTES: usize = 1 << 20;
 
 /// Traversal stack entry: the entry distance of a child and its reference
 /// (`Node8::child`, decoded by [`wide::decode`]).
@@ -408,9 +419,12 @@ impl Accel {
         drop(bvh);
         crate::huge::release_free_memory();
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
+        let bytes = nodes.len() * std::mem::size_of::<Node8>()
+            + leaf.len() * std::mem::size_of::<LeafTri>();
         Accel {
             nodes,
             scene_slack,
+            prefetch: bytes > PREFETCH_MIN_BYTES,
             tris: leaf,
             filter_bits: Vec::new(),
             isa,
@@ -771,13 +785,14 @@ impl Accel {
     /// own leaves (see [`Node8`]). Children are tested as soon as their
     /// parent is, and fetching all of them at once overlaps their misses. A
     /// leaf child needs nothing: its triangles were asked for with its
-    /// parent node (the root's leaves excepted).
+    /// parent node (the root's leaves excepted). Nothing either for a
+    /// structure that fits in the L2 cache ([`PREFETCH_MIN_BYTES`]).
     #[inline(always)]
     fn prefetch(&self, n: &Node8, i: usize) {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            if n.inner >> i & 1 == 0 {
+            if !self.prefetch || n.inner >> i & 1 == 0 {
                 return;
             }
             #[inline(always)]
