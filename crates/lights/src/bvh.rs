@@ -917,7 +917,8 @@ impl LightBvh {
 
     /// Importances of the children `l`, `r` of an interior node: their
     /// bounds' ([`QueryBounds::importance`]), refined by the triangles
-    /// themselves when both are triangle leaves (see `set_triangles`).
+    /// themselves when both are triangle leaves (see `set_triangles`);
+    /// through `memo`.
     #[inline]
     fn child_importances(
         &self,
@@ -930,41 +931,30 @@ impl LightBvh {
         if let Some(v) = memo.cached_child_importances(l, p, n) {
             return v;
         }
-        let v = self.child_importances_uncached(l, r, p, n, memo);
-        memo.keep_child_importances(l, p, n, v);
-        v
-    }
-
-    /// [`LightBvh::child_importances`] past the memo's slot for the pair
-    /// (the triangles' sectors still go through it).
-    fn child_importances_uncached(
-        &self,
-        l: usize,
-        r: usize,
-        p: Vec3,
-        n: Vec3,
-        memo: &mut LightMemo,
-    ) -> (f32, f32) {
-        let (cl, cr) = QueryBounds::importance_pair(&self.query[l], &self.query[r], p, n);
-        let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
-        if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
-            let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
-            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
-                let (sa, sb) = (crate::angular_size(a.v, p), crate::angular_size(b.v, p));
-                // Only where a triangle looks large: far away the bounds are
-                // close to exact and the projected solid angles not worth
-                // their cost.
-                if sa.max(sb) < crate::MIN_SPHERICAL_ANGULAR_SIZE {
-                    return (cl, cr);
-                }
-                let el = a.importance(nl.child_or_light, sa, p, n, memo);
-                let er = b.importance(nr.child_or_light, sb, p, n, memo);
-                if el > 0.0 && er > 0.0 {
-                    return (el, er);
+        let v = 'refined: {
+            let (cl, cr) = QueryBounds::importance_pair(&self.query[l], &self.query[r], p, n);
+            let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
+            if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
+                let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
+                if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
+                    let (sa, sb) = (crate::angular_size(a.v, p), crate::angular_size(b.v, p));
+                    // Only where a triangle looks large: far away the bounds
+                    // are close to exact and the projected solid angles not
+                    // worth their cost.
+                    if sa.max(sb) >= crate::MIN_SPHERICAL_ANGULAR_SIZE {
+                        // The triangles' sectors go through the memo too.
+                        let el = a.importance(nl.child_or_light, sa, p, n, memo);
+                        let er = b.importance(nr.child_or_light, sb, p, n, memo);
+                        if el > 0.0 && er > 0.0 {
+                            break 'refined (el, er);
+                        }
+                    }
                 }
             }
-        }
-        (cl, cr)
+            (cl, cr)
+        };
+        memo.keep_child_importances(l, p, n, v);
+        v
     }
 
     /// Number of nodes.
