@@ -45,7 +45,7 @@
 //! the side that gives the smaller cone, and importance uses |cos θ_w|.
 
 use crate::memo::LightMemo;
-use glam::{Quat, Vec2, Vec3, Vec4};
+use glam::{BVec4A, Quat, Vec2, Vec3, Vec4};
 use lumis_sampling::projected_triangle::{
     CosineSectors, projected_solid_angle, triangle_above_plane,
 };
@@ -386,17 +386,8 @@ impl QueryBounds {
         let cos_b = Vec4::select(outside, safe_sqrt(one - s2), Vec4::splat(-1.0));
         let sin_b = Vec4::select(outside, safe_sqrt(s2), zero);
         let mut cos_w = lanes(|q| q.w.x) * wx + lanes(|q| q.w.y) * wy + lanes(|q| q.w.z) * wz;
-        cos_w = Vec4::select(
-            Vec4::new(
-                a.two_sided as u8 as f32,
-                b.two_sided as u8 as f32,
-                a.two_sided as u8 as f32,
-                b.two_sided as u8 as f32,
-            )
-            .cmpgt(zero),
-            cos_w.abs(),
-            cos_w,
-        );
+        let two_sided = BVec4A::new(a.two_sided, b.two_sided, a.two_sided, b.two_sided);
+        cos_w = Vec4::select(two_sided, cos_w.abs(), cos_w);
         let sin_w = safe_sqrt(one - cos_w * cos_w);
         let (sin_o, cos_o) = (lanes(|q| q.sin_theta_o), lanes(|q| q.cos_theta_o));
         let cos_x = cos_sub(sin_w, cos_w, sin_o, cos_o);

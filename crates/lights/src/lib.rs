@@ -395,16 +395,11 @@ impl LightSampler {
     }
 
     /// Probability that light `light` is selected from `sp` under `opts`
-    /// (what [`LightSampler::select`] reports for it).
+    /// (what [`LightSampler::select`] reports for it). `memo` keeps what it
+    /// computes for this receiver (see [`LightMemo`]; `&mut LightMemo::new()`
+    /// for a question on its own).
     #[inline]
-    pub fn pmf(&self, opts: LightOptions, sp: &ShadingPoint, light: u32) -> f32 {
-        self.pmf_memo(opts, sp, light, &mut LightMemo::new())
-    }
-
-    /// [`LightSampler::pmf`], keeping what it computes for this receiver in
-    /// `memo` (see [`LightMemo`]).
-    #[inline]
-    pub fn pmf_memo(
+    pub fn pmf(
         &self,
         opts: LightOptions,
         sp: &ShadingPoint,
@@ -426,23 +421,11 @@ impl LightSampler {
     /// on it. `None` when there is no light, or the sample carries no light
     /// (zero density, degenerate geometry). The returned `pdf` equals
     /// [`LightSampler::pdf_triangle_hit`] for the same point (to rounding).
+    /// `memo` keeps what the sample computes for this receiver, for its
+    /// `pdf_triangle_hit` (see [`LightMemo`]; `&mut LightMemo::new()` for a
+    /// sample on its own): the same sample bit for bit, with or without.
     #[inline]
     pub fn sample(
-        &self,
-        opts: LightOptions,
-        mesh: &TriangleMesh,
-        sp: &ShadingPoint,
-        u_sel: Vec2,
-        u_pt: Vec2,
-    ) -> Option<LightSample> {
-        self.sample_memo(opts, mesh, sp, u_sel, u_pt, &mut LightMemo::new())
-    }
-
-    /// [`LightSampler::sample`], keeping what it computes for this receiver
-    /// in `memo`, for the receiver's [`LightSampler::pdf_triangle_hit_memo`]
-    /// (see [`LightMemo`]); the same sample bit for bit.
-    #[inline]
-    pub fn sample_memo(
         &self,
         opts: LightOptions,
         mesh: &TriangleMesh,
@@ -691,25 +674,11 @@ impl LightSampler {
 
     /// Solid-angle density with which [`LightSampler::sample`] would have
     /// produced the point `p_hit` on triangle `prim` from `sp` (0 if `prim`
-    /// is no light or the geometry is degenerate).
+    /// is no light or the geometry is degenerate). `memo` is the one the
+    /// receiver's light sample used, if any (see [`LightMemo`]): it spares
+    /// that sample's work; the same density bit for bit.
     #[inline]
     pub fn pdf_triangle_hit(
-        &self,
-        opts: LightOptions,
-        mesh: &TriangleMesh,
-        sp: &ShadingPoint,
-        prim: u32,
-        p_hit: Vec3,
-    ) -> f32 {
-        self.pdf_triangle_hit_memo(opts, mesh, sp, prim, p_hit, &mut LightMemo::new())
-    }
-
-    /// [`LightSampler::pdf_triangle_hit`], reading and keeping in `memo`
-    /// what the receiver's light sample ([`LightSampler::sample_memo`] with
-    /// the same memo) computed (see [`LightMemo`]); the same density bit
-    /// for bit.
-    #[inline]
-    pub fn pdf_triangle_hit_memo(
         &self,
         opts: LightOptions,
         mesh: &TriangleMesh,
@@ -734,7 +703,7 @@ impl LightSampler {
             let pdf = pdf_area * dist_sq / abs_cos_y;
             return if pdf.is_nan() { 0.0 } else { pdf };
         }
-        let pmf = self.pmf_memo(opts, sp, light, memo);
+        let pmf = self.pmf(opts, sp, light, memo);
         if !(pmf > 0.0) || prim as usize >= mesh.triangles.len() {
             return 0.0;
         }

@@ -2,9 +2,9 @@
 //! density of the emitter that the vertex's BSDF-sampled ray hits.
 //!
 //! Under MIS the path loop asks two questions at every non-delta vertex: a
-//! light sample ([`crate::LightSampler::sample_memo`]) and, when the BSDF ray
+//! light sample ([`crate::LightSampler::sample`]) and, when the BSDF ray
 //! lands on an emitter, the density with which that sample could have
-//! produced the hit ([`crate::LightSampler::pdf_triangle_hit_memo`]). Both
+//! produced the hit ([`crate::LightSampler::pdf_triangle_hit`]). Both
 //! walk the light BVH from the same receiver (`p`, `ns`) and, for a big lamp,
 //! build the same projected solid angles and cosine sectors: under a lamp
 //! that fills the sky, most BSDF rays hit it, and the second question

@@ -11,7 +11,7 @@
 
 use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
-use lumis_lights::{LightOptions, LightSampler, ShadingPoint};
+use lumis_lights::{LightMemo, LightOptions, LightSampler, ShadingPoint};
 use lumis_materials::{Bsdf, Material};
 
 const ALPHA: f64 = 0.01;
@@ -197,10 +197,17 @@ fn cosine_sampled_lamp_integrates_exactly() {
         let mut sq = [0.0f64; 4];
         let mut worst = 0.0f32;
         for _ in 0..n {
-            let Some(s) = ls.sample(opts, &mesh, &sp, rng.next_2d(), rng.next_2d()) else {
+            let Some(s) = ls.sample(
+                opts,
+                &mesh,
+                &sp,
+                rng.next_2d(),
+                rng.next_2d(),
+                &mut LightMemo::new(),
+            ) else {
                 continue;
             };
-            let h = ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p);
+            let h = ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p, &mut LightMemo::new());
             worst = worst.max((h - s.pdf).abs() / s.pdf);
             let w = s.wi;
             let g = [1.0, w.x as f64, w.y as f64, w.z as f64];
@@ -249,7 +256,9 @@ fn print_pmf_vs_phi() {
                 )
             })
             .collect();
-        let pm: Vec<f32> = (0..2).map(|l| ls.pmf(opts, &sp, l)).collect();
+        let pm: Vec<f32> = (0..2)
+            .map(|l| ls.pmf(opts, &sp, l, &mut LightMemo::new()))
+            .collect();
         let tot: f32 = phis.iter().sum();
         let rv: f32 = (0..2).map(|i| (phis[i] / tot).powi(2) / pm[i]).sum::<f32>() - 1.0;
         println!(

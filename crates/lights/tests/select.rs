@@ -93,7 +93,7 @@ fn selection_frequencies_match_reported_pmf() {
             for _ in 0..samples {
                 match ls.select(opts, sp, rng.next_2d()) {
                     Some((l, pmf)) => {
-                        let p = ls.pmf(opts, sp, l);
+                        let p = ls.pmf(opts, sp, l, &mut LightMemo::new());
                         assert!((pmf - p).abs() <= 1e-5 * p, "{pmf} vs {p}");
                         counts[l as usize] += 1.0;
                     }
@@ -101,7 +101,7 @@ fn selection_frequencies_match_reported_pmf() {
                 }
             }
             let mut expected: Vec<f64> = (0..n)
-                .map(|l| ls.pmf(opts, sp, l as u32) as f64 * samples as f64)
+                .map(|l| ls.pmf(opts, sp, l as u32, &mut LightMemo::new()) as f64 * samples as f64)
                 .collect();
             let total: f64 = expected.iter().sum::<f64>() / samples as f64;
             assert!(
@@ -138,7 +138,7 @@ fn reusing_selection_matches_pmf_and_returns_a_fresh_uniform() {
             let (u_sel, u_pt) = (rng.next_2d(), rng.next_2d());
             match ls.select_reusing(opts, sp, u_sel, u_pt, &mut LightMemo::new()) {
                 Some((l, pmf, u)) => {
-                    let p = ls.pmf(opts, sp, l);
+                    let p = ls.pmf(opts, sp, l, &mut LightMemo::new());
                     assert!((pmf - p).abs() <= 1e-5 * p, "{pmf} vs {p}");
                     assert_eq!(u.x, u_pt.x);
                     assert!((0.0..1.0).contains(&u.y), "{u}");
@@ -149,7 +149,7 @@ fn reusing_selection_matches_pmf_and_returns_a_fresh_uniform() {
             }
         }
         let mut expected: Vec<f64> = (0..n)
-            .map(|l| ls.pmf(opts, sp, l as u32) as f64 * samples as f64)
+            .map(|l| ls.pmf(opts, sp, l as u32, &mut LightMemo::new()) as f64 * samples as f64)
             .collect();
         let total: f64 = expected.iter().sum::<f64>() / samples as f64;
         expected.push((1.0 - total).max(0.0) * samples as f64);
@@ -183,7 +183,7 @@ fn wrong_pmf_is_rejected() {
         }
     }
     let w: Vec<f64> = (0..n)
-        .map(|l| (ls.pmf(opts, &sp, l as u32) as f64).powf(1.1))
+        .map(|l| (ls.pmf(opts, &sp, l as u32, &mut LightMemo::new()) as f64).powf(1.1))
         .collect();
     let sum: f64 = w.iter().sum();
     let expected: Vec<f64> = w.iter().map(|x| x / sum * samples as f64).collect();
@@ -204,10 +204,18 @@ fn sample_pdf_equals_hit_pdf_in_every_mode() {
             for sp in points() {
                 let mut worst = 0.0f32;
                 for _ in 0..20_000 {
-                    let Some(s) = ls.sample(opts, &mesh, &sp, rng.next_2d(), rng.next_2d()) else {
+                    let Some(s) = ls.sample(
+                        opts,
+                        &mesh,
+                        &sp,
+                        rng.next_2d(),
+                        rng.next_2d(),
+                        &mut LightMemo::new(),
+                    ) else {
                         continue;
                     };
-                    let hit = ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p);
+                    let hit =
+                        ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p, &mut LightMemo::new());
                     let rel = (hit - s.pdf).abs() / s.pdf;
                     worst = worst.max(rel);
                 }
@@ -226,7 +234,9 @@ fn seed_mode_is_the_seed_area_density() {
     let mut rng = Pcg32::new(1, 1);
     for _ in 0..1000 {
         let (u, v) = (rng.next_2d(), rng.next_2d());
-        let s = ls.sample(LightOptions::SEED, &mesh, &sp, u, v).unwrap();
+        let s = ls
+            .sample(LightOptions::SEED, &mesh, &sp, u, v, &mut LightMemo::new())
+            .unwrap();
         let a = ls.sample_area(&mesh, u, v).unwrap();
         assert_eq!(s.p, a.p);
         assert_eq!(s.prim, a.prim);
@@ -368,7 +378,9 @@ fn truncated_descent_follows_its_pmf() {
     let sps = points();
     let alpha = sidak_alpha(ALPHA, 2 * sps.len());
     for (k, sp) in sps.iter().enumerate() {
-        let pmf: Vec<f64> = (0..n).map(|l| ls.pmf(opts, sp, l as u32) as f64).collect();
+        let pmf: Vec<f64> = (0..n)
+            .map(|l| ls.pmf(opts, sp, l as u32, &mut LightMemo::new()) as f64)
+            .collect();
         let total: f64 = pmf.iter().sum();
         assert!((total - 1.0).abs() < 1e-4, "point {k}: Σpmf = {total}");
         let far_mass: f64 = pmf[60..].iter().sum();
@@ -478,8 +490,8 @@ fn memo_changes_no_sample_and_no_density() {
             for sp in &receivers {
                 for _ in 0..12 {
                     let (u1, u2) = (rng.next_2d(), rng.next_2d());
-                    let fresh = ls.sample(opts, &mesh, sp, u1, u2);
-                    let kept = ls.sample_memo(opts, &mesh, sp, u1, u2, &mut memo);
+                    let fresh = ls.sample(opts, &mesh, sp, u1, u2, &mut LightMemo::new());
+                    let kept = ls.sample(opts, &mesh, sp, u1, u2, &mut memo);
                     assert_eq!(format!("{fresh:?}"), format!("{kept:?}"), "{opts:?} {sp:?}");
                     // The sampled point, then a point of any emitter (most
                     // often another triangle than the one sampled).
@@ -488,8 +500,9 @@ fn memo_changes_no_sample_and_no_density() {
                     let (q, _, _) = mesh.point_on(other, b);
                     let hits = fresh.map(|s| (s.prim, s.p)).into_iter().chain([(other, q)]);
                     for (prim, q) in hits {
-                        let a = ls.pdf_triangle_hit(opts, &mesh, sp, prim, q);
-                        let b = ls.pdf_triangle_hit_memo(opts, &mesh, sp, prim, q, &mut memo);
+                        let a =
+                            ls.pdf_triangle_hit(opts, &mesh, sp, prim, q, &mut LightMemo::new());
+                        let b = ls.pdf_triangle_hit(opts, &mesh, sp, prim, q, &mut memo);
                         assert_eq!(a.to_bits(), b.to_bits(), "{opts:?} {sp:?} prim {prim}");
                         checked += 1;
                     }

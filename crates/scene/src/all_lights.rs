@@ -342,7 +342,7 @@ impl LightSelector {
         let (entry, select) = self.select(opts, sp, u_light, u_point)?;
         match entry {
             LightEntry::Triangles => triangles
-                .sample_memo(opts, mesh, sp, u_light, u_point, memo)
+                .sample(opts, mesh, sp, u_light, u_point, memo)
                 .map(|sample| AnyLightSample::Triangle { sample, select }),
             LightEntry::Punctual(k) => punctual
                 .get(k as usize)?

@@ -276,7 +276,7 @@ impl Scene {
         memo: &mut LightMemo,
     ) -> f32 {
         self.lights
-            .pdf_triangle_hit_memo(opts, &self.mesh, sp, prim, p_hit, memo)
+            .pdf_triangle_hit(opts, &self.mesh, sp, prim, p_hit, memo)
             * self.light_selector.p_triangles(opts, sp)
     }
 
