@@ -159,6 +159,8 @@ pub(crate) fn radiance(
 
     // A ray that escapes ends the path, after adding the environment (if any).
     loop {
+        // The next vertex's numbers, computed while the ray is traced.
+        sampler.precompute_next_groups();
         let Some(hit) = intersect(scene, params, &ray) else {
             l += beta * escaped_radiance(scene, params, &prev_sp, &ray, prev_delta, prev_pdf);
             break;

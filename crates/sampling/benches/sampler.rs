@@ -5,7 +5,9 @@
 //! figures are latencies rather than throughputs.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use lumis_sampling::sampler::{PixelSampler, SamplerKind, sobol_4d_first_set};
+use lumis_sampling::sampler::{
+    PixelSampler, SamplerKind, sobol_4d_first_set, sobol_4d_first_set_pair,
+};
 use std::hint::black_box;
 
 const BATCH: u32 = 4096;
@@ -23,6 +25,56 @@ fn groups(c: &mut Criterion) {
         }
     };
     group.bench_function("lumis_first_set", |b| b.iter(chain(sobol_4d_first_set)));
+    // Two groups a call (what the pixel sampler computes at once), per group.
+    group.bench_function("lumis_first_set_pair", |b| {
+        b.iter(|| {
+            let mut s = 1u32;
+            for i in 0..BATCH / 2 {
+                let [p, q] = sobol_4d_first_set_pair(black_box(i), [s, s ^ 0x5bd1_e995]);
+                s = s.wrapping_add(p[0].to_bits() ^ q[3].to_bits());
+            }
+            s
+        })
+    });
+    group.bench_function("lumis_first_set_two", |b| {
+        b.iter(|| {
+            let mut s = 1u32;
+            for i in 0..BATCH / 2 {
+                let (p, q) = (
+                    sobol_4d_first_set(black_box(i), s),
+                    sobol_4d_first_set(black_box(i), s ^ 0x5bd1_e995),
+                );
+                s = s.wrapping_add(p[0].to_bits() ^ q[3].to_bits());
+            }
+            s
+        })
+    });
+    // Throughput: seeds that do not wait on earlier results.
+    group.bench_function("lumis_first_set_pair_throughput", |b| {
+        b.iter(|| {
+            let mut s = 0u32;
+            for i in 0..BATCH / 2 {
+                let seed = black_box(i).wrapping_mul(0x9e37_79b9);
+                let [p, q] = sobol_4d_first_set_pair(i, [seed, seed ^ 0x5bd1_e995]);
+                s ^= p[0].to_bits() ^ p[1].to_bits() ^ q[2].to_bits() ^ q[3].to_bits();
+            }
+            s
+        })
+    });
+    group.bench_function("lumis_first_set_two_throughput", |b| {
+        b.iter(|| {
+            let mut s = 0u32;
+            for i in 0..BATCH / 2 {
+                let seed = black_box(i).wrapping_mul(0x9e37_79b9);
+                let (p, q) = (
+                    sobol_4d_first_set(i, seed),
+                    sobol_4d_first_set(i, seed ^ 0x5bd1_e995),
+                );
+                s ^= p[0].to_bits() ^ p[1].to_bits() ^ q[2].to_bits() ^ q[3].to_bits();
+            }
+            s
+        })
+    });
     group.bench_function("sobol_burley_sample_4d", |b| {
         b.iter(chain(|i, s| sobol_burley::sample_4d(i, 0, s)))
     });

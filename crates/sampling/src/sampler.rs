@@ -132,6 +132,150 @@ pub fn sobol_4d_first_set(index: u32, seed: u32) -> [f32; 4] {
     })
 }
 
+/// [`sobol_4d_first_set`] of one index under two seeds (two groups of one
+/// sample), bit for bit.
+///
+/// On x86-64 CPUs with AVX2 (detected at run time) both groups' eight lanes
+/// are hashed, scrambled and bit-reversed in one 8-lane vector: a third of
+/// the scalar form's instructions (24 scalar multiplies become 6 vector
+/// ones, and `reverse_bits`, a dozen instructions a lane without a
+/// bit-reverse instruction, becomes three byte shuffles for all eight).
+/// Elsewhere it is two calls of [`sobol_4d_first_set`].
+/// `sobol_4d_first_set_pair_is_two_first_sets` checks it against them.
+#[inline]
+pub fn sobol_4d_first_set_pair(index: u32, seeds: [u32; 2]) -> [[f32; 4]; 2] {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { sobol_4d_first_set_pair_avx2(index, seeds) };
+    }
+    seeds.map(|seed| sobol_4d_first_set(index, seed))
+}
+
+/// [`sobol_4d_first_set_pair`] in AVX2: the index shuffles stay scalar (one
+/// per group), the lanes' steps are `sobol_burley::parts`' `hash`,
+/// `owen_scramble_rev`, `reverse_bits` and `u32_to_f32_norm` on 8 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sobol_4d_first_set_pair_avx2(index: u32, seeds: [u32; 2]) -> [[f32; 4]; 2] {
+    use std::arch::x86_64::*;
+    debug_assert!(index < (1 << 16));
+    let t = sobol_bytes();
+    let index_rev = index.reverse_bits();
+    let point = |seed: u32| {
+        let rev = owen_scramble_rev(index_rev, hash(seed ^ 0x79c6_8e4a));
+        let hi = t.high[(rev >> 24) as usize];
+        let lo = t.low[((rev >> 16) & 0xff) as usize];
+        [hi[0] ^ lo[0], hi[1] ^ lo[1], hi[2] ^ lo[2], hi[3] ^ lo[3]]
+    };
+    let (p0, p1) = (point(seeds[0]), point(seeds[1]));
+    let c = |x: u32| _mm256_set1_epi32(x as i32);
+    let mul = |a: __m256i, k: u32| _mm256_mullo_epi32(a, c(k));
+    let xor = |a: __m256i, b: __m256i| _mm256_xor_si256(a, b);
+    let points = _mm256_setr_epi32(
+        p0[0] as i32,
+        p0[1] as i32,
+        p0[2] as i32,
+        p0[3] as i32,
+        p1[0] as i32,
+        p1[1] as i32,
+        p1[2] as i32,
+        p1[3] as i32,
+    );
+    // Lane seeds: hash(seed · 0x9c8f2d3b ^ lane constant), as in the scalar form.
+    let (s0, s1) = (
+        seeds[0].wrapping_mul(0x9c8f_2d3b) as i32,
+        seeds[1].wrapping_mul(0x9c8f_2d3b) as i32,
+    );
+    let lanes = [0x912f_69ba_u32, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8].map(|l| l as i32);
+    let mut h = xor(
+        _mm256_setr_epi32(s0, s0, s0, s0, s1, s1, s1, s1),
+        _mm256_setr_epi32(
+            lanes[0], lanes[1], lanes[2], lanes[3], lanes[0], lanes[1], lanes[2], lanes[3],
+        ),
+    );
+    // hash
+    h = xor(h, c(0xe6fe_3beb));
+    h = xor(h, _mm256_srli_epi32::<16>(h));
+    h = mul(h, 0x7feb_352d);
+    h = xor(h, _mm256_srli_epi32::<15>(h));
+    h = mul(h, 0x846c_a68b);
+    h = xor(h, _mm256_srli_epi32::<16>(h));
+    // owen_scramble_rev(points, h)
+    let mut n = xor(points, mul(points, 0x3d20_adea));
+    n = _mm256_add_epi32(n, h);
+    n = _mm256_mullo_epi32(n, _mm256_or_si256(_mm256_srli_epi32::<16>(h), c(1)));
+    n = xor(n, mul(n, 0x0552_6c56));
+    n = xor(n, mul(n, 0x53a2_2864));
+    // reverse_bits: each byte's bits by nibble lookups, then the bytes of
+    // each lane in reverse order.
+    let rev_nibble_high = _mm256_setr_epi8(
+        0x00,
+        0x80u8 as i8,
+        0x40,
+        0xc0u8 as i8,
+        0x20,
+        0xa0u8 as i8,
+        0x60,
+        0xe0u8 as i8,
+        0x10,
+        0x90u8 as i8,
+        0x50,
+        0xd0u8 as i8,
+        0x30,
+        0xb0u8 as i8,
+        0x70,
+        0xf0u8 as i8,
+        0x00,
+        0x80u8 as i8,
+        0x40,
+        0xc0u8 as i8,
+        0x20,
+        0xa0u8 as i8,
+        0x60,
+        0xe0u8 as i8,
+        0x10,
+        0x90u8 as i8,
+        0x50,
+        0xd0u8 as i8,
+        0x30,
+        0xb0u8 as i8,
+        0x70,
+        0xf0u8 as i8,
+    );
+    let rev_nibble_low = _mm256_setr_epi8(
+        0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf, 0x0, 0x8,
+        0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
+    );
+    let nibble = _mm256_set1_epi8(0x0f);
+    let low = _mm256_and_si256(n, nibble);
+    let high = _mm256_and_si256(_mm256_srli_epi16::<4>(n), nibble);
+    let bytes = _mm256_or_si256(
+        _mm256_shuffle_epi8(rev_nibble_high, low),
+        _mm256_shuffle_epi8(rev_nibble_low, high),
+    );
+    let byte_order = _mm256_setr_epi8(
+        3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12, 3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8,
+        15, 14, 13, 12,
+    );
+    let reversed = _mm256_shuffle_epi8(bytes, byte_order);
+    // u32_to_f32_norm
+    let f = _mm256_sub_ps(
+        _mm256_castsi256_ps(_mm256_or_si256(
+            _mm256_srli_epi32::<9>(reversed),
+            c(0x3f80_0000),
+        )),
+        _mm256_set1_ps(1.0),
+    );
+    let mut out = [0.0f32; 8];
+    // SAFETY: `out` holds 8 floats.
+    unsafe { _mm256_storeu_ps(out.as_mut_ptr(), f) };
+    [
+        [out[0], out[1], out[2], out[3]],
+        [out[4], out[5], out[6], out[7]],
+    ]
+}
+
 /// Which numbers a [`PixelSampler`] hands out.
 ///
 /// ```
@@ -220,10 +364,10 @@ pub struct PixelSampler {
     dim: u32,
     /// Sobol: the current group's values in slot order (valid when dim % 4 != 0).
     group: [f32; 4],
-    /// Sobol: group `ahead_group`'s values, computed beside the last group
-    /// (`u32::MAX`: none).
-    ahead: [f32; 4],
-    ahead_group: u32,
+    /// Sobol: the values of groups `ahead_first` and `ahead_first + 1`,
+    /// computed together before they are drawn (`NO_GROUP`: none).
+    ahead: [[f32; 4]; 2],
+    ahead_first: u32,
     /// Independent: the stream. Sobol: unused.
     rng: Pcg32,
 }
@@ -232,6 +376,9 @@ pub struct PixelSampler {
 const SLOTS_CAMERA: [usize; 4] = [0, 1, 2, 3];
 const SLOTS_LIGHT: [usize; 4] = [2, 3, 0, 1];
 const SLOTS_BSDF: [usize; 4] = [2, 0, 1, 3];
+
+/// `PixelSampler::ahead_first` when no groups are computed ahead.
+const NO_GROUP: u32 = u32::MAX;
 
 impl PixelSampler {
     /// The sampler of sample `sample_index` (the pass number) of `pixel`.
@@ -245,8 +392,8 @@ impl PixelSampler {
                 key: 0,
                 dim: 0,
                 group: [0.0; 4],
-                ahead: [0.0; 4],
-                ahead_group: u32::MAX,
+                ahead: [[0.0; 4]; 2],
+                ahead_first: NO_GROUP,
                 rng: Pcg32::for_sample(seed, pixel, sample_index),
             },
             SamplerKind::Sobol => {
@@ -262,8 +409,8 @@ impl PixelSampler {
                     key,
                     dim: 0,
                     group: [0.0; 4],
-                    ahead: [0.0; 4],
-                    ahead_group: u32::MAX,
+                    ahead: [[0.0; 4]; 2],
+                    ahead_first: NO_GROUP,
                     rng: Pcg32::default(),
                 }
             }
@@ -276,42 +423,87 @@ impl PixelSampler {
         self.kind
     }
 
-    /// Computes the Sobol group `g` into `self.group` (slot order).
+    /// Computes the next two groups now (the next vertex's light and BSDF
+    /// groups), for a caller about to do something long that does not need
+    /// them, such as tracing the ray that reaches that vertex: the groups'
+    /// chains of dependent multiplies then run beside that work instead of
+    /// stalling the vertex that draws them. The numbers drawn afterwards are
+    /// the same with or without this call. Independent: nothing to do.
+    #[inline]
+    pub fn precompute_next_groups(&mut self) {
+        if self.kind == SamplerKind::Sobol {
+            let g = self.dim.div_ceil(4);
+            if g != self.ahead_first {
+                self.compute_ahead(g);
+            }
+        }
+    }
+
+    /// Sets `self.group` to Sobol group `g` (slot order), from `ahead` when
+    /// it is there.
     ///
     /// A group is one long chain of dependent multiplies (about 23 ns), and
     /// two independent chains run side by side in the time of one: so a
-    /// group not computed yet comes with the next one, kept in `ahead` (the
-    /// BSDF group comes with the light group, the next light group with the
-    /// BSDF group). What a path does not use (the group after its last, a
-    /// delta vertex's light group) costs instructions but no waiting.
+    /// group not computed yet comes with the next one (the BSDF group with
+    /// the light group). What a path does not use (the group after its last,
+    /// a delta vertex's light group) costs instructions but no waiting.
     #[inline]
     fn fill_group(&mut self, g: u32) {
-        if g == self.ahead_group {
-            self.group = self.ahead;
-            self.ahead_group = u32::MAX;
+        let ahead = if self.ahead_first == NO_GROUP {
+            None
         } else {
-            let (now, next) = (self.sobol_group(g), self.sobol_group(g + 1));
-            self.group = now;
-            self.ahead = next;
-            self.ahead_group = g + 1;
-        }
+            match g.wrapping_sub(self.ahead_first) {
+                k @ (0 | 1) => Some(k as usize),
+                _ => None,
+            }
+        };
+        let k = ahead.unwrap_or_else(|| {
+            self.compute_ahead(g);
+            0
+        });
+        self.group = self.ahead[k];
+    }
+
+    /// Computes groups `g` and `g + 1` into `ahead`.
+    #[inline]
+    fn compute_ahead(&mut self, g: u32) {
+        self.ahead = if g + 1 < SOBOL_GROUPS {
+            let seeds = [g, g + 1].map(|g| (self.group_seed(g) >> 32) as u32);
+            let [a, b] = sobol_4d_first_set_pair(self.index, seeds);
+            [Self::in_slots(g, a), Self::in_slots(g + 1, b)]
+        } else {
+            [self.sobol_group(g), self.sobol_group(g + 1)]
+        };
+        self.ahead_first = g;
+    }
+
+    /// The hashed key of group `g` of this sample's pixel: its scramble seed
+    /// (high half) or, past the sequence, its independent stream.
+    #[inline]
+    fn group_seed(&self, g: u32) -> u64 {
+        mix64(self.key ^ u64::from(g).wrapping_mul(0xa076_1d64_78bd_642f))
+    }
+
+    /// A Sobol point of group `g` in the group's slot order.
+    #[inline]
+    fn in_slots(g: u32, p: [f32; 4]) -> [f32; 4] {
+        let slots = match g {
+            0 => SLOTS_CAMERA,
+            _ if g % 2 == 1 => SLOTS_LIGHT,
+            _ => SLOTS_BSDF,
+        };
+        slots.map(|d| p[d])
     }
 
     /// Sobol group `g` in slot order. The crate's values are k·2^-23, exact
     /// in f32 and below 1.
     #[inline]
     fn sobol_group(&self, g: u32) -> [f32; 4] {
-        let gseed = mix64(self.key ^ u64::from(g).wrapping_mul(0xa076_1d64_78bd_642f));
+        let gseed = self.group_seed(g);
         if g < SOBOL_GROUPS {
             // Padding (Burley 2020 §5): always the first four Sobol
             // dimensions, an independent scramble and shuffle per group.
-            let p = sobol_4d_first_set(self.index, (gseed >> 32) as u32);
-            let slots = match g {
-                0 => SLOTS_CAMERA,
-                _ if g % 2 == 1 => SLOTS_LIGHT,
-                _ => SLOTS_BSDF,
-            };
-            slots.map(|d| p[d])
+            Self::in_slots(g, sobol_4d_first_set(self.index, (gseed >> 32) as u32))
         } else {
             // Past the sequence's dimensions: hashed independent numbers.
             let mut r = Pcg32::new(gseed, u64::from(self.index));

@@ -350,3 +350,59 @@ fn sobol_4d_first_set_matches_the_crate() {
         }
     }
 }
+
+/// The two-group form (AVX2 where the CPU has it) is two first sets bit for
+/// bit, for every index and pairs of seeds.
+#[test]
+fn sobol_4d_first_set_pair_is_two_first_sets() {
+    use lumis_sampling::sampler::{sobol_4d_first_set, sobol_4d_first_set_pair};
+    let seeds = [0u32, 1, 0x9e37_79b9, 0xffff_ffff, 0x1234_5678];
+    for (k, &a) in seeds.iter().enumerate() {
+        let b = seeds[(k + 1) % seeds.len()];
+        for i in 0..(1u32 << 16) {
+            let [pa, pb] = sobol_4d_first_set_pair(i, [a, b]).map(|p| p.map(f32::to_bits));
+            assert_eq!(
+                pa,
+                sobol_4d_first_set(i, a).map(f32::to_bits),
+                "index {i}, seed {a:#x}"
+            );
+            assert_eq!(
+                pb,
+                sobol_4d_first_set(i, b).map(f32::to_bits),
+                "index {i}, seed {b:#x}"
+            );
+        }
+    }
+}
+
+/// `precompute_next_groups` changes no number drawn, wherever it is called:
+/// between groups, inside one, twice in a row, before a skipped group, and
+/// past the sequence's groups.
+#[test]
+fn precomputing_groups_changes_no_number() {
+    for kind in SamplerKind::ALL {
+        for pattern in 0u32..64 {
+            let mut a = PixelSampler::new(kind, 11, u64::from(pattern), 5);
+            let mut b = PixelSampler::new(kind, 11, u64::from(pattern), 5);
+            let mut calls = Pcg32::new(u64::from(pattern), 3);
+            for step in 0..(SOBOL_GROUPS as usize + 8) {
+                for _ in 0..calls.next_u32() % 3 {
+                    b.precompute_next_groups();
+                }
+                match (step + pattern as usize) % 5 {
+                    0 => assert_eq!(a.next_1d().to_bits(), b.next_1d().to_bits()),
+                    1 => assert_eq!(a.next_2d(), b.next_2d()),
+                    2 => {
+                        a.skip_4d();
+                        b.skip_4d();
+                    }
+                    _ => assert_eq!(
+                        a.next_4d().map(f32::to_bits),
+                        b.next_4d().map(f32::to_bits),
+                        "{kind} pattern {pattern} step {step}"
+                    ),
+                }
+            }
+        }
+    }
+}
