@@ -70,7 +70,13 @@ pub fn next_float_down(v: f32) -> f32 {
 /// let o = offset_ray_origin(p, Vec3::splat(1e-6), Vec3::Z, -Vec3::Z);
 /// assert!(o.z < p.z && o.x == p.x);
 /// ```
-#[inline]
+// `inline(always)` here and on the `spawn_ray*` functions: left to the
+// compiler they were not inlined into the path loop (three calls a vertex),
+// their `Vec3` arguments went through memory, and a third of
+// `offset_ray_origin`'s profile samples waited on the load of `w` just
+// stored by the caller. Inlined, a Cornell-box render (small light, MIS,
+// one thread) takes 0.966 of the CPU time (9 interleaved pairs).
+#[inline(always)]
 pub fn offset_ray_origin(p: Vec3, p_error: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     let d = n.abs().dot(p_error);
     let mut offset = d * n;
@@ -90,7 +96,7 @@ pub fn offset_ray_origin(p: Vec3, p_error: Vec3, n: Vec3, w: Vec3) -> Vec3 {
 
 /// A ray leaving the surface point `p` (error bound `p_error`, geometric normal
 /// `n`) in direction `dir`, unbounded (pbrt-v4 `SpawnRay`).
-#[inline]
+#[inline(always)]
 pub fn spawn_ray(p: Vec3, p_error: Vec3, n: Vec3, dir: Vec3) -> Ray {
     Ray::new(offset_ray_origin(p, p_error, n, dir), dir)
 }
@@ -99,7 +105,7 @@ pub fn spawn_ray(p: Vec3, p_error: Vec3, n: Vec3, dir: Vec3) -> Ray {
 /// not on a surface (e.g. a point light): offset at the origin only, with
 /// `dir = p_to − origin` and `t_max = 1 − SHADOW_EPSILON` (pbrt-v4
 /// `SpawnRayTo(pi, n, time, p)`).
-#[inline]
+#[inline(always)]
 pub fn spawn_ray_to_point(p_from: Vec3, err_from: Vec3, n_from: Vec3, p_to: Vec3) -> Ray {
     let origin = offset_ray_origin(p_from, err_from, n_from, p_to - p_from);
     Ray::with_t_max(origin, p_to - origin, 1.0 - SHADOW_EPSILON)
@@ -120,7 +126,7 @@ pub fn spawn_ray_to_point(p_from: Vec3, err_from: Vec3, n_from: Vec3, p_to: Vec3
 /// let r = spawn_ray_to(Vec3::ZERO, e, Vec3::Z, Vec3::new(0.0, 0.0, 2.0), e, -Vec3::Z);
 /// assert!(r.origin.z > 0.0 && r.at(r.t_max).z < 2.0);
 /// ```
-#[inline]
+#[inline(always)]
 pub fn spawn_ray_to(
     p_from: Vec3,
     err_from: Vec3,
