@@ -212,6 +212,13 @@ pub(crate) fn radiance(
         // --- Local shading frame (see the module docs for the rule).
         // The BSDF after textures and the (normal-mapped) shading normal.
         let (bsdf, mut ns) = scene.shading(&si);
+        // A black surface (a lamp's usual body) sends nothing on: a light
+        // sample and an extension from it would both carry exactly 0 (and
+        // the path draws no more numbers), so the path ends here. Under a
+        // lamp that fills the sky most BSDF rays end on it.
+        if bsdf.is_black() {
+            break;
+        }
         // `ng_f` is ng flipped exactly like the frame normal, so that the
         // product of a direction's cosines with both is positive exactly when
         // it is on the same side of ng and ns.

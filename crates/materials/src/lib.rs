@@ -330,6 +330,26 @@ impl Bsdf {
         }
     }
 
+    /// Whether the model reflects and transmits nothing at all: `eval` is 0
+    /// and every sample's weight is 0, for every pair of directions (a
+    /// lamp's usual black body). Only a black Lambertian, or a glTF material
+    /// that is a black non-metal with no specular layer and no
+    /// transmission: a conductor or a coat still reflects at grazing angles
+    /// (Schlick's Fresnel tends to 1) whatever its colour.
+    #[inline]
+    pub fn is_black(&self) -> bool {
+        match *self {
+            Bsdf::Diffuse { albedo } => albedo == Rgb::ZERO,
+            Bsdf::MetallicRoughness(p) => {
+                p.base == Rgb::ZERO
+                    && p.metallic == 0.0
+                    && p.specular == 0.0
+                    && p.transmission == 0.0
+            }
+            Bsdf::Dielectric { .. } | Bsdf::Conductor { .. } | Bsdf::Plastic { .. } => false,
+        }
+    }
+
     /// Whether every lobe is a Dirac delta: the smooth dielectric, and the
     /// conductor with α < [`MIRROR_ALPHA`]. For these `eval` and `pdf` are 0
     /// and only `sample` produces directions.

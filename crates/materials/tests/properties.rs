@@ -465,3 +465,77 @@ fn cornell_glossy_plastics() {
         assert!(m > 0.5 && m < 1.0);
     }
 }
+
+/// `is_black` holds exactly for the models that return nothing: their `eval`
+/// and every sample's weight are 0 at every pair of directions; and the
+/// near-black ones that still reflect at grazing angles (a black conductor,
+/// a black coat, a black glTF metal or specular layer) are not black.
+#[test]
+fn black_models_return_nothing_and_no_other_is_black() {
+    use lumis_materials::gltf_bsdf::MetallicRoughness;
+    let black_mr = MetallicRoughness {
+        base: Rgb::ZERO,
+        metallic: 0.0,
+        specular: 0.0,
+        ..MetallicRoughness::default()
+    };
+    let black = [
+        Bsdf::Diffuse { albedo: Rgb::ZERO },
+        Bsdf::MetallicRoughness(black_mr),
+    ];
+    let near_black = [
+        Bsdf::Conductor {
+            f0: Rgb::ZERO,
+            alpha: 0.3,
+        },
+        Bsdf::Plastic {
+            albedo: Rgb::ZERO,
+            eta: 1.5,
+            alpha: 0.3,
+        },
+        Bsdf::MetallicRoughness(MetallicRoughness {
+            metallic: 1.0,
+            ..black_mr
+        }),
+        Bsdf::MetallicRoughness(MetallicRoughness {
+            specular: 0.5,
+            ..black_mr
+        }),
+        Bsdf::MetallicRoughness(MetallicRoughness {
+            transmission: 1.0,
+            ..black_mr
+        }),
+        Bsdf::MetallicRoughness(MetallicRoughness {
+            base: Rgb::new(0.0, 0.0, 0.01),
+            ..black_mr
+        }),
+        Bsdf::Diffuse {
+            albedo: Rgb::new(0.0, 0.01, 0.0),
+        },
+    ];
+    let mut rng = Pcg32::new(7, 2);
+    for bsdf in black {
+        assert!(bsdf.is_black(), "{bsdf:?}");
+        for wo in wo_set().into_iter().flat_map(|w| [w, flip(w)]) {
+            for _ in 0..200 {
+                let wi = warp::square_to_uniform_sphere(rng.next_2d());
+                assert_eq!(bsdf.eval(wo, wi), Rgb::ZERO, "{bsdf:?} at {wo} {wi}");
+                if let Some(s) = draw(&bsdf, wo, &mut rng) {
+                    assert_eq!(s.weight, Rgb::ZERO, "{bsdf:?}");
+                }
+            }
+        }
+    }
+    for bsdf in near_black {
+        assert!(!bsdf.is_black(), "{bsdf:?}");
+        // Each returns something somewhere (grazing, or by sampling).
+        let reflects = wo_set().into_iter().chain([dir(0.05, 0.3)]).any(|wo| {
+            (0..2000).any(|_| {
+                let wi = warp::square_to_uniform_sphere(rng.next_2d());
+                bsdf.eval(wo, wi).max_element() > 0.0
+                    || draw(&bsdf, wo, &mut rng).is_some_and(|s| s.weight.max_element() > 0.0)
+            })
+        });
+        assert!(reflects, "{bsdf:?} is not black but returned nothing");
+    }
+}
