@@ -4,6 +4,7 @@
 //! time, our own robust (conservative) slab test and the watertight
 //! ray/triangle test of Woop, Benthin and Wald (2013).
 
+use crate::build::{Prims, Splits, bounds, pre_split, run_ploc, valid_bounds};
 use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::spawn::gamma;
@@ -11,11 +12,11 @@ use crate::wide::{self, Isa, Node8, NodeRay};
 use glam::{Vec3, Vec3A, Vec3Swizzles, Vec4};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::ploc::PlocBuilder;
-use obvhs::splits::split_aabbs_preset;
-use obvhs::triangle::Triangle;
 use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
@@ -341,33 +342,32 @@ impl Accel {
     /// Builds with explicit obvhs build settings.
     ///
     /// The steps of obvhs's `build_cwbvh_from_tris` (pre-split, PLOC,
-    /// reinsertion, collapse to a CWBVH), reordered so that the transient
-    /// copies do not all live at once: the obvhs triangles (48 B each) are
-    /// freed before PLOC, the box list before the collapse, the binary tree
-    /// before the leaf data is copied, and the leaf data is read from the mesh.
+    /// reinsertion, collapse to a CWBVH), rearranged so that the transient
+    /// copies do not all live at once (peak on a 1.05 M-triangle mesh, VmHWM
+    /// over the resident set before loading: 330 B/tri with the plain obvhs
+    /// calls). PLOC's leaves are written straight from the mesh: no per-triangle
+    /// box array (32 B/tri) alive through PLOC and none of the per-thread
+    /// `(index, &node, &id)` chunks (24 B/tri) obvhs's own leaf setup collects,
+    /// which stayed resident in malloc's thread arenas until the end of the
+    /// build. The pre-split sees only its candidates ([`pre_split`]). The
+    /// binary tree goes before the leaf data is copied, and the leaf data is
+    /// read from the mesh.
     pub fn build_with_params(mesh: &TriangleMesh, params: BvhBuildParams) -> Accel {
         let start = Instant::now();
         let isa = Isa::detect();
         let mut ids = Vec::with_capacity(mesh.len());
-        let mut aabbs = Vec::with_capacity(mesh.len());
         let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut largest, mut area_sum) = (0.0f32, 0.0f32);
         for prim in 0..mesh.len() as u32 {
-            let Some(v) = mesh.try_vertices(prim) else {
+            let Some(b) = valid_bounds(mesh, prim) else {
                 continue;
             };
-            if !v.iter().all(|p| p.is_finite()) {
-                continue;
-            }
-            let n = (v[1] - v[0]).cross(v[2] - v[0]);
-            if n == Vec3::ZERO || !n.is_finite() {
-                continue;
-            }
             ids.push(prim);
-            let (a, b, c) = (Vec3A::from(v[0]), Vec3A::from(v[1]), Vec3A::from(v[2]));
-            let (tlo, thi) = (a.min(b).min(c), a.max(b).max(c));
-            lo = lo.min(tlo);
-            hi = hi.max(thi);
-            aabbs.push(Aabb::new(tlo, thi));
+            lo = lo.min(b.min);
+            hi = hi.max(b.max);
+            let h = b.half_area();
+            largest = largest.max(h);
+            area_sum += h;
         }
         if ids.is_empty() {
             return Accel {
@@ -376,36 +376,48 @@ impl Accel {
                 ..Default::default()
             };
         }
-        let mut indices: Vec<u32> = (0..ids.len() as u32).collect();
-        if params.pre_split {
-            let tris: Vec<Triangle> = ids
-                .iter()
-                .map(|&p| {
-                    let v = mesh.vertices(p);
-                    Triangle {
-                        v0: v[0].into(),
-                        v1: v[1].into(),
-                        v2: v[2].into(),
-                    }
-                })
-                .collect();
-            let (mut largest, mut sum) = (0.0f32, 0.0f32);
-            for b in &aabbs {
-                let h = b.half_area();
-                largest = largest.max(h);
-                sum += h;
-            }
-            let avg = sum / aabbs.len() as f32;
-            split_aabbs_preset(&mut aabbs, &mut indices, &tris, avg, largest);
+        let prims = Prims::new(ids, mesh.len());
+        let splits = if params.pre_split {
+            pre_split(mesh, &prims, area_sum / prims.len() as f32, largest)
+        } else {
+            Splits::default()
+        };
+        let added = splits.boxes.len() - splits.pos.len();
+        let slots = prims.len() + added;
+        // What obvhs's `PlocBuilder::build` does before its merging: one leaf
+        // node per box, the primitive index of slot `i` being `i` (a position
+        // in `prims`; split boxes name their triangle's position), and the
+        // union of all boxes for the Morton codes.
+        let mut indices = Vec::with_capacity(slots);
+        let mut ploc = PlocBuilder::with_capacity(slots);
+        ploc.current_nodes.clear();
+        let mut total = Aabb::empty();
+        let mut leaf_node = |b: Aabb, index: u32| {
+            total.extend(b.min);
+            total.extend(b.max);
+            indices.push(index);
+            Bvh2Node::new(b, 1, index)
+        };
+        let mut split_boxes = splits.pos.iter().zip(&splits.boxes).peekable();
+        for i in 0..prims.len() {
+            let b = match split_boxes.next_if(|(pos, _)| **pos as usize == i) {
+                Some((_, b)) => *b,
+                None => bounds(mesh.vertices(prims.get(i))),
+            };
+            ploc.current_nodes.push(leaf_node(b, i as u32));
         }
-        let mut bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
-            params.ploc_search_distance,
-            &aabbs,
-            indices,
-            params.sort_precision,
-            params.search_depth_threshold,
-        );
-        drop(aabbs);
+        for (b, &owner) in splits.boxes[splits.pos.len()..]
+            .iter()
+            .zip(&splits.owner[splits.pos.len()..])
+        {
+            ploc.current_nodes
+                .push(leaf_node(*b, splits.pos[owner as usize]));
+        }
+        drop(splits);
+        let mut bvh2 = Bvh2::zeroed(slots);
+        bvh2.reset_for_reuse(slots, Some(indices));
+        run_ploc(&mut ploc, &mut bvh2, total, &params);
+        drop(ploc);
         bvh2.uses_spatial_splits = params.pre_split;
         ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
         let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
@@ -413,7 +425,7 @@ impl Accel {
         let (nodes, order) = wide::from_cwbvh(&bvh);
         let mut leaf = crate::huge::vec_with_capacity(bvh.primitive_indices.len());
         for &slot in &order {
-            let prim = ids[bvh.primitive_indices[slot as usize] as usize];
+            let prim = prims.get(bvh.primitive_indices[slot as usize] as usize);
             leaf.push(LeafTri::new(mesh.vertices(prim), prim));
         }
         drop(bvh);

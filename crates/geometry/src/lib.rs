@@ -18,6 +18,7 @@
 //! ```
 
 pub mod accel;
+mod build;
 mod huge;
 pub mod mesh;
 pub mod ray;
