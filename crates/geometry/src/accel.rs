@@ -420,6 +420,12 @@ impl Accel {
         drop(ploc);
         bvh2.uses_spatial_splits = params.pre_split;
         ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+        // The collapse reads only the nodes and the primitive indices: the
+        // parent links the reinsertion added (8 B/tri) go before it, and so
+        // does the memory the reinsertion freed, which malloc kept resident
+        // (~30 B/tri, measured on the 1.05 M-triangle mesh).
+        bvh2.parents = Vec::new();
+        crate::huge::release_free_memory();
         let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
         drop(bvh2);
         let (nodes, order) = wide::from_cwbvh(&bvh);
