@@ -472,10 +472,13 @@ impl Parts {
                 Camera::frame_bounds(min, max)
             }
         };
+        // The BVH first: its build is the peak of the loading, and the light
+        // tables (their triangle → light map alone is 4 B/tri) need not be
+        // alive then.
+        let accel = Accel::build(&mesh);
         let t_lights = std::time::Instant::now();
         let lights = LightSampler::build(&mesh, &self.materials);
         let t_lights = t_lights.elapsed();
-        let accel = Accel::build(&mesh);
         let timings = crate::LoadTimings {
             parse: Default::default(),
             bvh: accel.build_time(),
