@@ -352,6 +352,13 @@ impl Accel {
     /// build. The pre-split sees only its candidates ([`pre_split`]). The
     /// binary tree goes before the leaf data is copied, and the leaf data is
     /// read from the mesh.
+    ///
+    /// What remains at the peak (266 B/tri on that mesh, 37 of them the mesh)
+    /// is obvhs's: at the end of PLOC its binary tree (96 B/tri of nodes,
+    /// 4 of indices) and the builder's two node buffers (48 B/tri each) and
+    /// Morton codes (32 B/tri, of which only 1 B/tri serves after the sort);
+    /// during the collapse the binary tree and its decision table (7 × 8 B per
+    /// binary node, 112 B/tri).
     pub fn build_with_params(mesh: &TriangleMesh, params: BvhBuildParams) -> Accel {
         let start = Instant::now();
         let isa = Isa::detect();
