@@ -344,6 +344,41 @@ impl QueryBounds {
 }
 
 impl QueryBounds {
+    /// [`QueryBounds::importance`] (and each lane of
+    /// [`QueryBounds::importance_pair`]) bit for bit, when the receiver is
+    /// inside the bounding sphere of a triangle's bounds (two-sided, one
+    /// normal: cos θ_o = 1), else `None`. There θ_b covers every direction:
+    /// cos θ_b = −1, and cos θ′ = cos θ′_i = 1 whatever the directions (both
+    /// angles being differences clamped at 0 from cosines > −1), so what is
+    /// left is Φ/d² with the same clamps: no square root and one division.
+    /// Under huge-lamp's lamp every receiver is inside both triangles'
+    /// spheres, where the pair of the last decision cost two of each.
+    #[inline]
+    pub fn importance_inside(&self, p: Vec3, n: Vec3) -> Option<f32> {
+        if !(self.two_sided && self.cos_theta_o == 1.0 && self.sin_theta_o == 0.0) {
+            return None;
+        }
+        if !(p.is_finite() && n.is_finite()) {
+            return None;
+        }
+        let v = p - self.centroid;
+        let dc2 = v.x * v.x + v.y * v.y + v.z * v.z;
+        if !dc2.is_finite() || dc2 > self.r2 {
+            return None;
+        }
+        let cos_p = 1.0f32;
+        if cos_p <= self.cos_theta_e {
+            return Some(0.0);
+        }
+        // Times cos θ′_i = 1 when there is a normal.
+        let importance = self.phi * cos_p / dc2.max(self.d2_min);
+        Some(if importance.is_finite() {
+            importance.max(0.0)
+        } else {
+            0.0
+        })
+    }
+
     /// [`QueryBounds::importance`] of two bounds at once, in the lanes of
     /// one 4-wide vector (`a`, `b`, `a`, `b`): the descent's every decision
     /// weighs two siblings, and their five square roots and two divisions
@@ -479,11 +514,23 @@ struct LeafTriangle {
 }
 
 impl LeafTriangle {
-    /// What the triangle sends to the receiver (`p`, unit normal `n` or
-    /// ZERO), up to a factor common to all triangles: radiance × projected
-    /// solid angle ∫cos θ dω when the triangle is wholly above the
-    /// receiver's plane (on either side), else radiance × solid angle (an
-    /// upper bound: positive wherever the triangle can light `p`).
+    /// The receiver's side of its plane the triangle is seen on (its normal
+    /// `n` or −`n`, see `crate::facing_normal`) and whether the triangle is
+    /// wholly above it; `None` without a normal (`n` ZERO).
+    #[inline]
+    fn seen_from(&self, p: Vec3, n: Vec3) -> Option<(Vec3, bool)> {
+        (n != Vec3::ZERO).then(|| {
+            let up = crate::facing_normal(self.v, p, n);
+            (up, triangle_above_plane(self.v, p, up, 0.0))
+        })
+    }
+
+    /// What the triangle sends to the receiver at `p` (seen as `side`, from
+    /// [`LeafTriangle::seen_from`]), up to a factor common to all
+    /// triangles: radiance × projected solid angle ∫cos θ dω when the
+    /// triangle is wholly above the receiver's plane (on either side), else
+    /// radiance × solid angle (an upper bound: positive wherever the
+    /// triangle can light `p`).
     ///
     /// For a triangle of angular size `size` (see `crate::angular_size`)
     /// large enough to be cosine-sampled, the projected solid angle is that
@@ -491,19 +538,20 @@ impl LeafTriangle {
     /// triangle chosen (the same Φ bit for bit as `projected_solid_angle`:
     /// its sum halved); a smaller one spares the sectors' tangents.
     #[inline]
-    fn importance(&self, light: u32, size: f32, p: Vec3, n: Vec3, memo: &mut LightMemo) -> f32 {
-        let e = if n != Vec3::ZERO {
-            let up = crate::facing_normal(self.v, p, n);
-            if !triangle_above_plane(self.v, p, up, 0.0) {
-                triangle_solid_angle(self.v, p)
-            } else if size >= crate::COSINE_MIN_ANGULAR_SIZE_WHOLE {
-                memo.sectors(light, p, up, false, || CosineSectors::new(self.v, p, up))
-                    .map_or(0.0, |s| s.phi)
-            } else {
-                projected_solid_angle(self.v, p, up)
-            }
-        } else {
-            triangle_solid_angle(self.v, p)
+    fn importance(
+        &self,
+        light: u32,
+        size: f32,
+        side: Option<(Vec3, bool)>,
+        p: Vec3,
+        memo: &mut LightMemo,
+    ) -> f32 {
+        let e = match side {
+            Some((up, true)) if size >= crate::COSINE_MIN_ANGULAR_SIZE_WHOLE => memo
+                .sectors(light, p, up, false, || CosineSectors::new(self.v, p, up))
+                .map_or(0.0, |s| s.phi),
+            Some((up, true)) => projected_solid_angle(self.v, p, up),
+            _ => triangle_solid_angle(self.v, p),
         };
         let i = self.phi_per_area * e;
         if i.is_finite() { i.max(0.0) } else { 0.0 }
@@ -923,7 +971,11 @@ impl LightBvh {
             return v;
         }
         let v = 'refined: {
-            let (cl, cr) = QueryBounds::importance_pair(&self.query[l], &self.query[r], p, n);
+            let (ql, qr) = (&self.query[l], &self.query[r]);
+            let (cl, cr) = match (ql.importance_inside(p, n), qr.importance_inside(p, n)) {
+                (Some(cl), Some(cr)) => (cl, cr),
+                _ => QueryBounds::importance_pair(ql, qr, p, n),
+            };
             let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
             if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
                 let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
@@ -933,9 +985,23 @@ impl LightBvh {
                     // are close to exact and the projected solid angles not
                     // worth their cost.
                     if sa.max(sb) >= crate::MIN_SPHERICAL_ANGULAR_SIZE {
+                        let (la, lb) = (nl.child_or_light, nr.child_or_light);
+                        let (side_a, side_b) = (a.seen_from(p, n), b.seen_from(p, n));
+                        // Both wholly above one plane and large: their
+                        // sectors built together (a quad's shared diagonal
+                        // once, `CosineSectors::new_pair`), bit for bit
+                        // those `importance` would build.
+                        if let (Some((ua, true)), Some((ub, true))) = (side_a, side_b)
+                            && ua.to_array().map(f32::to_bits) == ub.to_array().map(f32::to_bits)
+                            && sa.min(sb) >= crate::COSINE_MIN_ANGULAR_SIZE_WHOLE
+                        {
+                            memo.prefill_sector_pair(la, lb, p, ua, || {
+                                CosineSectors::new_pair(a.v, b.v, p, ua)
+                            });
+                        }
                         // The triangles' sectors go through the memo too.
-                        let el = a.importance(nl.child_or_light, sa, p, n, memo);
-                        let er = b.importance(nr.child_or_light, sb, p, n, memo);
+                        let el = a.importance(la, sa, side_a, p, memo);
+                        let er = b.importance(lb, sb, side_b, p, memo);
                         if el > 0.0 && er > 0.0 {
                             break 'refined (el, er);
                         }

@@ -480,6 +480,41 @@ impl LightSampler {
         if opts.sampling != LightSampling::SolidAngle || !sp.cos_warp || sp.ns == Vec3::ZERO {
             return None;
         }
+        // The decision (which hemisphere, clipped or not), kept for the
+        // second question about this light from this receiver (the density
+        // of a BSDF ray that hits it), which then skips the tests of
+        // `cosine_decision` (under huge-lamp's lamp `cosine_sampling` was
+        // 8 % of an MIS render).
+        let (up, clipped) = match memo.cached_cosine_decision(light, sp.p, sp.ns) {
+            Some(decision) => decision,
+            None => {
+                let decision = Self::cosine_decision(light, v, n, sp, memo);
+                memo.keep_cosine_decision(light, sp.p, sp.ns, decision);
+                decision
+            }
+        }?;
+        // Built by the decision, or by the light BVH's last decision.
+        let sectors = if clipped {
+            memo.sectors(light, sp.p, up, true, || {
+                CosineSectors::new_clipped(v, sp.p, up)
+            })
+        } else {
+            memo.sectors(light, sp.p, up, false, || CosineSectors::new(v, sp.p, up))
+        }?;
+        Some((up, sectors))
+    }
+
+    /// [`LightSampler::cosine_sampling`]'s decision, not kept: the normal
+    /// of the hemisphere sampled and whether the triangle is clipped at its
+    /// horizon, or `None`. The sectors it builds go into `memo`.
+    #[inline]
+    fn cosine_decision(
+        light: u32,
+        v: [Vec3; 3],
+        n: Vec3,
+        sp: &ShadingPoint,
+        memo: &mut LightMemo,
+    ) -> Option<(Vec3, bool)> {
         // A cheap exit for every small light (COSINE_MIN_ANGULAR_SIZE).
         let size = angular_size(v, sp.p);
         if size < COSINE_MIN_ANGULAR_SIZE {
@@ -493,7 +528,7 @@ impl LightSampler {
             let sectors =
                 memo.sectors(light, sp.p, up, false, || CosineSectors::new(v, sp.p, up))?;
             return (sectors.phi >= MIN_COSINE_FORM_FACTOR * std::f32::consts::PI)
-                .then_some((up, sectors));
+                .then_some((up, false));
         }
         // Crossing the plane (or within the margin of it): the part on ns's
         // side, the only one whose light counts, unless the receiver is near
@@ -511,7 +546,7 @@ impl LightSampler {
             CosineSectors::new_clipped(v, sp.p, sp.ns)
         })?;
         (sectors.phi >= MIN_CLIPPED_COSINE_FORM_FACTOR * std::f32::consts::PI)
-            .then_some((sp.ns, sectors))
+            .then_some((sp.ns, true))
     }
 
     /// A light sample of triangle `prim` by the receiver's cosine (see

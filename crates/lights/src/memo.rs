@@ -67,7 +67,16 @@ pub struct LightMemo {
     /// empty slot.
     sector_key: [(u32, PointKey, bool); SECTOR_SLOTS],
     sector_value: [Option<CosineSectors>; SECTOR_SLOTS],
+    /// `(light + 1, receiver's p and ns)`: 0 marks an empty slot.
+    cosine_key: [(u32, PointKey); COSINE_SLOTS],
+    /// Whether that light is cosine-sampled from there: the hemisphere's
+    /// normal and whether its sectors are clipped.
+    cosine_value: [Option<(Vec3, bool)>; COSINE_SLOTS],
 }
+
+/// Slots of the cosine-decision memo (by light index): a quad's two
+/// triangles.
+const COSINE_SLOTS: usize = 2;
 
 impl Default for LightMemo {
     fn default() -> Self {
@@ -84,6 +93,8 @@ impl LightMemo {
             bvh_value: [(0.0, 0.0); BVH_SLOTS],
             sector_key: [(0, [0; 6], false); SECTOR_SLOTS],
             sector_value: [None; SECTOR_SLOTS],
+            cosine_key: [(0, [0; 6]); COSINE_SLOTS],
+            cosine_value: [None; COSINE_SLOTS],
         }
     }
 
@@ -127,5 +138,65 @@ impl LightMemo {
             self.sector_key[slot] = key;
         }
         self.sector_value[slot].as_ref()
+    }
+
+    /// The kept decision whether triangle light `light` is cosine-sampled
+    /// from the receiver (`p`, `ns`), and about which normal, clipped or not
+    /// (`LightSampler::cosine_sampling`'s, a pure function of the light and
+    /// the receiver), if any.
+    #[inline]
+    pub(crate) fn cached_cosine_decision(
+        &self,
+        light: u32,
+        p: Vec3,
+        ns: Vec3,
+    ) -> Option<Option<(Vec3, bool)>> {
+        let key = (light.wrapping_add(1), point_key(p, ns));
+        let slot = light as usize % COSINE_SLOTS;
+        (key.0 != 0 && self.cosine_key[slot] == key).then(|| self.cosine_value[slot])
+    }
+
+    /// Keeps `value` as that decision.
+    #[inline]
+    pub(crate) fn keep_cosine_decision(
+        &mut self,
+        light: u32,
+        p: Vec3,
+        ns: Vec3,
+        value: Option<(Vec3, bool)>,
+    ) {
+        let slot = light as usize % COSINE_SLOTS;
+        self.cosine_key[slot] = (light.wrapping_add(1), point_key(p, ns));
+        self.cosine_value[slot] = value;
+    }
+
+    /// Makes the memo hold the whole-triangle sectors of lights `la` and
+    /// `lb` seen from `p` about the unit normal `n` (as [`LightMemo::sectors`]
+    /// with `clipped` false would compute them), computing both by
+    /// `compute` when either is missing. When the two share a slot the
+    /// second wins, and the first is computed again when asked for.
+    #[inline]
+    pub(crate) fn prefill_sector_pair(
+        &mut self,
+        la: u32,
+        lb: u32,
+        p: Vec3,
+        n: Vec3,
+        compute: impl FnOnce() -> (Option<CosineSectors>, Option<CosineSectors>),
+    ) {
+        let key = |l: u32| (l.wrapping_add(1), point_key(p, n), false);
+        let slot = |l: u32| 2 * (l as usize % 2);
+        let (ka, kb) = (key(la), key(lb));
+        if ka.0 == 0 || kb.0 == 0 {
+            return;
+        }
+        if self.sector_key[slot(la)] == ka && self.sector_key[slot(lb)] == kb {
+            return;
+        }
+        let (a, b) = compute();
+        self.sector_key[slot(la)] = ka;
+        self.sector_value[slot(la)] = a;
+        self.sector_key[slot(lb)] = kb;
+        self.sector_value[slot(lb)] = b;
     }
 }

@@ -566,3 +566,52 @@ fn importance_pair_is_importance() {
     }
     assert!(compared == 4000);
 }
+
+/// `QueryBounds::importance_inside`, where it answers, is the pair's lane
+/// bit for bit: triangle bounds of every size and power, receivers inside
+/// their bounding spheres (and some outside, where it must not answer),
+/// with and without a normal; other kinds of bounds are left to the pair.
+#[test]
+fn importance_inside_is_importance_pair() {
+    use lumis_lights::{LightBounds, QueryBounds};
+    let mut rng = Pcg32::new(8, 13);
+    let mut v3 = |s: f32| {
+        Vec3::new(
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.5,
+        ) * s
+    };
+    let (mut inside, mut outside) = (0, 0);
+    for k in 0..4000 {
+        let scale = [1e-3, 1.0, 8.0, 1e3][k % 4];
+        let o = v3(6.0 * scale);
+        let v = [o, o + v3(scale), o + v3(scale)];
+        let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or(Vec3::Z);
+        let phi = [1e-30, 1.0, 3e4][k % 3];
+        let b = LightBounds::triangle(v, n, phi);
+        let q = QueryBounds::new(&b);
+        let other = QueryBounds::new(&LightBounds::point(o, 1.0));
+        assert_eq!(other.importance_inside(o, Vec3::Z), None);
+        let c = b.centroid();
+        let r = 0.5 * (b.hi - b.lo).length();
+        let p = c + v3(2.0 * r) * if k % 7 == 0 { 4.0 } else { 1.0 };
+        let normal = if k % 5 == 0 {
+            Vec3::ZERO
+        } else {
+            v3(1.0).normalize_or(Vec3::Y)
+        };
+        let (x, _) = QueryBounds::importance_pair(&q, &other, p, normal);
+        match q.importance_inside(p, normal) {
+            Some(y) => {
+                assert_eq!(x.to_bits(), y.to_bits(), "{k}: {p} {normal}: {x} vs {y}");
+                inside += 1;
+            }
+            None => {
+                assert!(p.distance_squared(c) > 0.99 * r * r, "{k}: {p} inside");
+                outside += 1;
+            }
+        }
+    }
+    assert!(inside > 1000 && outside > 300, "{inside} {outside}");
+}

@@ -111,13 +111,17 @@ fn ray_triangle(v: [Vec3; 3], p: Vec3, w: Vec3) -> Option<(Vec3, f32)> {
 
 /// The disk sectors of a triangle above a receiver's plane, or of the part
 /// of it above the plane (module docs): per edge of the (clipped) spherical
-/// polygon its start direction, the unit tangent along its great circle,
-/// its arc length and its sector's area if positive (else 0); the polygon's
-/// Φ and A⁺, the positive sectors' total area.
+/// polygon its start direction, its arc length and its sector's area if
+/// positive (else 0); the polygon's Φ and A⁺, the positive sectors' total
+/// area. The unit tangent along an edge's great circle is made by
+/// [`CosineSectors::sample`] for the one edge a try picks: the light BVH
+/// builds the sectors of both triangles of a quad lamp for their Φ, and
+/// only one of them is sampled (tangents built for every edge were 6
+/// normalisations per light sample under huge-lamp's lamp, of which at most
+/// 2 were used).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CosineSectors {
     start: [Vec3; 4],
-    tangent: [Vec3; 4],
     arc: [f32; 4],
     area: [f32; 4],
     /// Number of edges, 3 or 4.
@@ -139,6 +143,52 @@ impl CosineSectors {
     pub fn new(v: [Vec3; 3], p: Vec3, n: Vec3) -> Option<CosineSectors> {
         let d = v.map(|x| (x - p).normalize_or_zero());
         Self::of_polygon([d[0], d[1], d[2], Vec3::ZERO], 3, n)
+    }
+
+    /// [`CosineSectors::new`] of two triangles `va`, `vb` about the same
+    /// normal `n`, bit for bit, sharing what they have in common: a vertex
+    /// of `vb` at the bits of one of `va` takes that vertex's direction, and
+    /// an edge of `vb` along one of `va` its Lambert term (θ, n·γ) — negated
+    /// n·γ when it runs the other way, which is exact: a·b, |a ± b| and
+    /// |a × b| do not change when a and b trade places, a × b only its sign.
+    /// A quad lamp's two triangles share a diagonal: 4 directions and 5
+    /// edges instead of 6 and 6, whose `asin`s and normalisations were the
+    /// larger part of building the light BVH's last decision under
+    /// huge-lamp's lamp.
+    #[inline]
+    #[must_use]
+    pub fn new_pair(
+        va: [Vec3; 3],
+        vb: [Vec3; 3],
+        p: Vec3,
+        n: Vec3,
+    ) -> (Option<CosineSectors>, Option<CosineSectors>) {
+        let bits = |x: Vec3| x.to_array().map(f32::to_bits);
+        let (ka, kb) = (va.map(bits), vb.map(bits));
+        let da = va.map(|x| (x - p).normalize_or_zero());
+        // Per vertex of vb: the vertex of va at the same bits, if any.
+        let same = kb.map(|k| ka.iter().position(|&q| q == k));
+        let db: [Vec3; 3] = std::array::from_fn(|j| {
+            same[j].map_or_else(|| (vb[j] - p).normalize_or_zero(), |i| da[i])
+        });
+        let ea: [(f32, f32); 3] = std::array::from_fn(|i| lambert_edge(da[i], da[(i + 1) % 3], n));
+        let eb: [(f32, f32); 3] = std::array::from_fn(|j| {
+            if let (Some(s), Some(t)) = (same[j], same[(j + 1) % 3]) {
+                if t == (s + 1) % 3 {
+                    return ea[s];
+                }
+                if s == (t + 1) % 3 {
+                    let (theta, n_dot_gamma) = ea[t];
+                    return (theta, -n_dot_gamma);
+                }
+            }
+            lambert_edge(db[j], db[(j + 1) % 3], n)
+        });
+        let pad = |e: [(f32, f32); 3]| [e[0], e[1], e[2], (0.0, 0.0)];
+        (
+            Self::of_edges([da[0], da[1], da[2], Vec3::ZERO], 3, pad(ea)),
+            Self::of_edges([db[0], db[1], db[2], Vec3::ZERO], 3, pad(eb)),
+        )
     }
 
     /// The sectors of the part of triangle `v` above the plane through `p`
@@ -176,9 +226,19 @@ impl CosineSectors {
     /// directions, none below the plane ⟂ n).
     #[inline]
     fn of_polygon(d: [Vec3; 4], k: usize, n: Vec3) -> Option<CosineSectors> {
+        let mut edges = [(0.0, 0.0); 4];
+        for (i, e) in edges.iter_mut().enumerate().take(k) {
+            *e = lambert_edge(d[i], d[(i + 1) % k], n);
+        }
+        Self::of_edges(d, k, edges)
+    }
+
+    /// The sectors of the polygon `d[..k]` from the Lambert terms (θ, n·γ)
+    /// of its edges.
+    #[inline]
+    fn of_edges(d: [Vec3; 4], k: usize, edges: [(f32, f32); 4]) -> Option<CosineSectors> {
         let mut s = CosineSectors {
             start: d,
-            tangent: [Vec3::ZERO; 4],
             arc: [0.0; 4],
             area: [0.0; 4],
             edges: k,
@@ -187,10 +247,8 @@ impl CosineSectors {
         };
         let mut signed = [0.0f32; 4];
         for i in 0..k {
-            let (a, b) = (d[i], d[(i + 1) % k]);
-            let (theta, n_dot_gamma) = lambert_edge(a, b, n);
+            let (theta, n_dot_gamma) = edges[i];
             s.arc[i] = theta;
-            s.tangent[i] = (b - a * a.dot(b)).normalize_or_zero();
             signed[i] = 0.5 * theta * n_dot_gamma;
         }
         let total: f32 = signed.iter().sum();
@@ -224,7 +282,10 @@ impl CosineSectors {
         }
         let f = (x / self.area[i]).clamp(0.0, 1.0);
         let (sin_t, cos_t) = (f * self.arc[i]).sin_cos();
-        let w = self.start[i] * cos_t + self.tangent[i] * sin_t;
+        // The unit tangent of edge i's great circle at its start.
+        let (a, b) = (self.start[i], self.start[(i + 1) % self.edges]);
+        let tangent = (b - a * a.dot(b)).normalize_or_zero();
+        let w = a * cos_t + tangent * sin_t;
         let q = (w - n * n.dot(w)) * u.y.sqrt();
         let z = (1.0 - q.length_squared()).max(0.0).sqrt();
         (q + n * z).normalize_or_zero()
@@ -409,6 +470,49 @@ mod tests {
                 "{c}: mean direction {mean} against cosine sampling's {mean2}"
             );
         }
+    }
+
+    /// `new_pair` is `new` of each triangle bit for bit: a quad's two
+    /// triangles (both windings of the shared diagonal, and one triangle
+    /// re-rotated), triangles sharing one vertex or none, and the same
+    /// triangle twice, from random receivers above them.
+    #[test]
+    fn new_pair_is_new_of_each() {
+        let mut rng = crate::rng::Pcg32::new(3, 9);
+        let mut v3 = |s: f32| {
+            Vec3::new(
+                rng.next_f32() - 0.5,
+                rng.next_f32() - 0.5,
+                rng.next_f32() - 0.5,
+            ) * s
+        };
+        let mut compared = 0;
+        for _ in 0..2000 {
+            let h = Vec3::new(0.0, 0.0, 0.3 + v3(1.0).x.abs());
+            let q = [v3(8.0) + h, v3(8.0) + h, v3(8.0) + h, v3(8.0) + h];
+            let p = v3(3.0) * Vec3::new(1.0, 1.0, 0.1);
+            let pairs = [
+                ([q[0], q[1], q[2]], [q[0], q[2], q[3]]),
+                ([q[0], q[1], q[2]], [q[2], q[0], q[3]]),
+                ([q[0], q[1], q[2]], [q[0], q[3], q[2]]),
+                ([q[0], q[1], q[2]], [q[3], q[2], q[1]]),
+                ([q[0], q[1], q[2]], [q[0], q[3], q[1] + Vec3::X]),
+                ([q[0], q[1], q[2]], [q[3], q[1] + Vec3::Y, q[2] + Vec3::X]),
+                ([q[0], q[1], q[2]], [q[1], q[2], q[0]]),
+            ];
+            for (va, vb) in pairs {
+                let (a, b) = CosineSectors::new_pair(va, vb, p, Vec3::Z);
+                let (ra, rb) = (
+                    CosineSectors::new(va, p, Vec3::Z),
+                    CosineSectors::new(vb, p, Vec3::Z),
+                );
+                // Bits, not ==: a NaN or a signed zero would pass or fail ==.
+                assert_eq!(format!("{a:?}"), format!("{ra:?}"));
+                assert_eq!(format!("{b:?}"), format!("{rb:?}"));
+                compared += a.is_some() as u32 + b.is_some() as u32;
+            }
+        }
+        assert!(compared > 10_000, "{compared}");
     }
 
     /// Φ against a Monte Carlo estimate of ∫ cos over the triangle.
