@@ -10,6 +10,16 @@ use obvhs::ploc::{PlocBuilder, PlocSearchDistance};
 use obvhs::splits::split_aabbs_preset;
 use obvhs::triangle::Triangle;
 
+/// Triangle vertices as obvhs's `Triangle` (its pre-split clips them).
+#[inline]
+pub(crate) fn obvhs_triangle(v: [Vec3; 3]) -> Triangle {
+    Triangle {
+        v0: v[0].into(),
+        v1: v[1].into(),
+        v2: v[2].into(),
+    }
+}
+
 /// The bounding box of triangle `prim`, or `None` when it can never be hit
 /// (an index out of range, a non-finite vertex, a zero cross product).
 #[inline]
@@ -95,11 +105,7 @@ pub(crate) fn pre_split(
         if b.half_area() > threshold {
             splits.pos.push(i as u32);
             splits.boxes.push(b);
-            tris.push(Triangle {
-                v0: v[0].into(),
-                v1: v[1].into(),
-                v2: v[2].into(),
-            });
+            tris.push(obvhs_triangle(v));
         }
     }
     splits.owner = (0..splits.pos.len() as u32).collect();
@@ -176,16 +182,7 @@ mod tests {
             sum += b.half_area();
         }
         let avg = sum / n as f32;
-        let tris: Vec<Triangle> = (0..n as u32)
-            .map(|p| {
-                let v = mesh.vertices(p);
-                Triangle {
-                    v0: v[0].into(),
-                    v1: v[1].into(),
-                    v2: v[2].into(),
-                }
-            })
-            .collect();
+        let tris = crate::test_util::obvhs_triangles(&mesh);
         let mut indices: Vec<u32> = (0..n as u32).collect();
         split_aabbs_preset(&mut aabbs, &mut indices, &tris, avg, largest);
         assert!(

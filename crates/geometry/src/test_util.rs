@@ -211,3 +211,11 @@ pub fn load_obj_positions(path: &Path) -> Option<TriangleMesh> {
     mesh.append(&pos, &[], &[], &tris, 0, obj).ok()?;
     Some(mesh)
 }
+
+/// Every triangle of `mesh` as obvhs's `Triangle` (for comparisons against
+/// obvhs's own routines).
+pub fn obvhs_triangles(mesh: &TriangleMesh) -> Vec<obvhs::triangle::Triangle> {
+    (0..mesh.len() as u32)
+        .map(|p| crate::build::obvhs_triangle(mesh.vertices(p)))
+        .collect()
+}

@@ -1,11 +1,10 @@
 //! Closest-hit and occlusion queries of `Accel`.
 
 use glam::{DVec3, Vec2, Vec3};
-use lumis_geometry::test_util::{cube, icosphere, mesh_from_arrays, plane};
+use lumis_geometry::test_util::{cube, icosphere, mesh_from_arrays, obvhs_triangles, plane};
 use lumis_geometry::{Accel, Ray, TriangleMesh};
 use lumis_sampling::rng::Pcg32;
 use obvhs::ray::Ray as ObRay;
-use obvhs::triangle::Triangle;
 
 fn single_triangle() -> TriangleMesh {
     mesh_from_arrays(
@@ -305,16 +304,7 @@ fn watertight_on_shared_edges_and_vertices() {
 #[test]
 fn watertight_harness_rejects_moller_trumbore() {
     let mesh = icosphere(4);
-    let tris: Vec<Triangle> = (0..mesh.len() as u32)
-        .map(|p| {
-            let v = mesh.vertices(p);
-            Triangle {
-                v0: v[0].into(),
-                v1: v[1].into(),
-                v2: v[2].into(),
-            }
-        })
-        .collect();
+    let tris = obvhs_triangles(&mesh);
     let m = watertight_misses(
         &mesh,
         |r| {

@@ -520,13 +520,7 @@ fn memo_changes_no_sample_and_no_density() {
 fn importance_pair_is_importance() {
     use lumis_lights::{LightBounds, QueryBounds};
     let mut rng = Pcg32::new(21, 5);
-    let mut v3 = |s: f32| {
-        Vec3::new(
-            rng.next_f32() - 0.5,
-            rng.next_f32() - 0.5,
-            rng.next_f32() - 0.5,
-        ) * s
-    };
+    let mut v3 = |s: f32| (rng.next_3d() - Vec3::splat(0.5)) * s;
     let mut bounds = Vec::new();
     for k in 0..200 {
         let o = v3(6.0);
@@ -575,13 +569,7 @@ fn importance_pair_is_importance() {
 fn importance_inside_is_importance_pair() {
     use lumis_lights::{LightBounds, QueryBounds};
     let mut rng = Pcg32::new(8, 13);
-    let mut v3 = |s: f32| {
-        Vec3::new(
-            rng.next_f32() - 0.5,
-            rng.next_f32() - 0.5,
-            rng.next_f32() - 0.5,
-        ) * s
-    };
+    let mut v3 = |s: f32| (rng.next_3d() - Vec3::splat(0.5)) * s;
     let (mut inside, mut outside) = (0, 0);
     for k in 0..4000 {
         let scale = [1e-3, 1.0, 8.0, 1e3][k % 4];

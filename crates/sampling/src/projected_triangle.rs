@@ -479,13 +479,7 @@ mod tests {
     #[test]
     fn new_pair_is_new_of_each() {
         let mut rng = crate::rng::Pcg32::new(3, 9);
-        let mut v3 = |s: f32| {
-            Vec3::new(
-                rng.next_f32() - 0.5,
-                rng.next_f32() - 0.5,
-                rng.next_f32() - 0.5,
-            ) * s
-        };
+        let mut v3 = |s: f32| (rng.next_3d() - Vec3::splat(0.5)) * s;
         let mut compared = 0;
         for _ in 0..2000 {
             let h = Vec3::new(0.0, 0.0, 0.3 + v3(1.0).x.abs());

@@ -8,7 +8,7 @@
 //! triple (a splitmix64 / murmur3-style finaliser), instead of handing out
 //! numbers from a shared generator in whatever order threads ask.
 
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 /// PCG32 multiplier (Knuth's MMIX LCG constant, as in O'Neill's reference).
 const PCG_MULT: u64 = 0x5851_f42d_4c95_7f2d;
@@ -173,6 +173,16 @@ impl Pcg32 {
         let x = self.next_f32();
         let y = self.next_f32();
         Vec2::new(x, y)
+    }
+
+    /// Three independent [`next_f32`](Self::next_f32) values, x first: a
+    /// uniform point in `[0, 1)³` (density 1).
+    #[inline]
+    pub fn next_3d(&mut self) -> Vec3 {
+        let x = self.next_f32();
+        let y = self.next_f32();
+        let z = self.next_f32();
+        Vec3::new(x, y, z)
     }
 
     /// Uniform integer in `[0, bound)` without modulo bias (Lemire 2019,

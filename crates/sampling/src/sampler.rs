@@ -209,44 +209,18 @@ unsafe fn sobol_4d_first_set_pair_avx2(index: u32, seeds: [u32; 2]) -> [[f32; 4]
     n = xor(n, mul(n, 0x53a2_2864));
     // reverse_bits: each byte's bits by nibble lookups, then the bytes of
     // each lane in reverse order.
-    let rev_nibble_high = _mm256_setr_epi8(
-        0x00,
-        0x80u8 as i8,
-        0x40,
-        0xc0u8 as i8,
-        0x20,
-        0xa0u8 as i8,
-        0x60,
-        0xe0u8 as i8,
-        0x10,
-        0x90u8 as i8,
-        0x50,
-        0xd0u8 as i8,
-        0x30,
-        0xb0u8 as i8,
-        0x70,
-        0xf0u8 as i8,
-        0x00,
-        0x80u8 as i8,
-        0x40,
-        0xc0u8 as i8,
-        0x20,
-        0xa0u8 as i8,
-        0x60,
-        0xe0u8 as i8,
-        0x10,
-        0x90u8 as i8,
-        0x50,
-        0xd0u8 as i8,
-        0x30,
-        0xb0u8 as i8,
-        0x70,
-        0xf0u8 as i8,
-    );
-    let rev_nibble_low = _mm256_setr_epi8(
-        0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf, 0x0, 0x8,
-        0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
-    );
+    // The bits of 0..16 reversed in four bits; `_mm256_shuffle_epi8` looks
+    // bytes up in each 128-bit half, so each table fills both halves.
+    const REV_NIBBLE: [u8; 16] = [
+        0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
+    ];
+    const BYTES_REVERSED: [u8; 16] = [3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12];
+    let both_halves = |t: [u8; 16]| {
+        // SAFETY: `t` holds the 16 bytes read.
+        _mm256_broadcastsi128_si256(unsafe { _mm_loadu_si128(t.as_ptr().cast()) })
+    };
+    let rev_nibble_low = both_halves(REV_NIBBLE);
+    let rev_nibble_high = both_halves(REV_NIBBLE.map(|r| r << 4));
     let nibble = _mm256_set1_epi8(0x0f);
     let low = _mm256_and_si256(n, nibble);
     let high = _mm256_and_si256(_mm256_srli_epi16::<4>(n), nibble);
@@ -254,10 +228,7 @@ unsafe fn sobol_4d_first_set_pair_avx2(index: u32, seeds: [u32; 2]) -> [[f32; 4]
         _mm256_shuffle_epi8(rev_nibble_high, low),
         _mm256_shuffle_epi8(rev_nibble_low, high),
     );
-    let byte_order = _mm256_setr_epi8(
-        3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12, 3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8,
-        15, 14, 13, 12,
-    );
+    let byte_order = both_halves(BYTES_REVERSED);
     let reversed = _mm256_shuffle_epi8(bytes, byte_order);
     // u32_to_f32_norm
     let f = _mm256_sub_ps(
