@@ -12,7 +12,7 @@
 //! light sampling 40 % of an MIS render, triangle importances and sectors
 //! more than half of that).
 //!
-//! The memo holds the results of two pure functions of the receiver, keyed
+//! The memo holds the results of three pure functions of the receiver, keyed
 //! by every input they read except the light sampler itself, so a result
 //! from the memo is bit for bit the one a recomputation would give:
 //! - the importances of two sibling children of the light BVH
@@ -23,7 +23,10 @@
 //!   at the receiver's horizon, keyed by the light, the receiver's `p` and
 //!   the normal: the descent's last decision takes their Φ as the
 //!   triangles' importances, and cosine sampling of the chosen triangle (or
-//!   the density of the one hit) then finds its sectors built.
+//!   the density of the one hit) then finds its sectors built;
+//! - whether a triangle light is cosine-sampled from the receiver, about
+//!   which normal and clipped or not (`LightSampler::cosine_sampling`'s
+//!   decision), keyed by the light and the receiver's `p` and `ns`.
 //!
 //! A memo belongs to one [`crate::LightSampler`] and one
 //! [`crate::LightOptions`] (keys name neither): it may serve any number of
@@ -47,6 +50,20 @@ fn point_key(p: Vec3, n: Vec3) -> PointKey {
         n.y.to_bits(),
         n.z.to_bits(),
     ]
+}
+
+/// Key of the sectors of triangle light `light` seen from `p` about `n`,
+/// whole or `clipped` (`light + 1`: 0 marks an empty slot).
+#[inline(always)]
+fn sector_key(light: u32, p: Vec3, n: Vec3, clipped: bool) -> (u32, PointKey, bool) {
+    (light.wrapping_add(1), point_key(p, n), clipped)
+}
+
+/// Slot of those sectors: a quad's two triangles (by light index), each
+/// whole and clipped.
+#[inline(always)]
+fn sector_slot(light: u32, clipped: bool) -> usize {
+    2 * (light as usize % 2) + clipped as usize
 }
 
 /// Slots of the sibling-importance memo (direct-mapped by node index). A
@@ -131,8 +148,10 @@ impl LightMemo {
         clipped: bool,
         compute: impl FnOnce() -> Option<CosineSectors>,
     ) -> Option<&CosineSectors> {
-        let key = (light.wrapping_add(1), point_key(p, n), clipped);
-        let slot = 2 * (light as usize % 2) + clipped as usize;
+        let (key, slot) = (
+            sector_key(light, p, n, clipped),
+            sector_slot(light, clipped),
+        );
         if key.0 == 0 || self.sector_key[slot] != key {
             self.sector_value[slot] = compute();
             self.sector_key[slot] = key;
@@ -184,19 +203,18 @@ impl LightMemo {
         n: Vec3,
         compute: impl FnOnce() -> (Option<CosineSectors>, Option<CosineSectors>),
     ) {
-        let key = |l: u32| (l.wrapping_add(1), point_key(p, n), false);
-        let slot = |l: u32| 2 * (l as usize % 2);
-        let (ka, kb) = (key(la), key(lb));
+        let (ka, kb) = (sector_key(la, p, n, false), sector_key(lb, p, n, false));
+        let (sa, sb) = (sector_slot(la, false), sector_slot(lb, false));
         if ka.0 == 0 || kb.0 == 0 {
             return;
         }
-        if self.sector_key[slot(la)] == ka && self.sector_key[slot(lb)] == kb {
+        if self.sector_key[sa] == ka && self.sector_key[sb] == kb {
             return;
         }
         let (a, b) = compute();
-        self.sector_key[slot(la)] = ka;
-        self.sector_value[slot(la)] = a;
-        self.sector_key[slot(lb)] = kb;
-        self.sector_value[slot(lb)] = b;
+        self.sector_key[sa] = ka;
+        self.sector_value[sa] = a;
+        self.sector_key[sb] = kb;
+        self.sector_value[sb] = b;
     }
 }
