@@ -353,9 +353,16 @@ impl Accel {
     /// binary tree goes before the leaf data is copied, and the leaf data is
     /// read from the mesh.
     ///
-    /// What remains at the peak (266 B/tri on that mesh, 37 of them the mesh)
-    /// is obvhs's: at the end of PLOC its binary tree (96 B/tri of nodes,
-    /// 4 of indices) and the builder's two node buffers (48 B/tri each) and
+    /// obvhs's binary nodes are its 32-byte `small_bvh2_node` layout (the
+    /// workspace enables the feature): the box's two `Vec3A`s with the count
+    /// and the index in their spare lanes, where the default node adds 16
+    /// bytes after the box. The trees are the same bit for bit (final node and
+    /// leaf arrays hashed on every scene here and on the 1.05 M-triangle
+    /// mesh); the peak fell from 266 to 231 B/tri.
+    ///
+    /// What remains at the peak (231 B/tri on that mesh, 37 of them the mesh)
+    /// is obvhs's: at the end of PLOC its binary tree (64 B/tri of nodes,
+    /// 4 of indices) and the builder's two node buffers (32 B/tri each) and
     /// Morton codes (32 B/tri, of which only 1 B/tri serves after the sort);
     /// during the collapse the binary tree and its decision table (7 × 8 B per
     /// binary node, 112 B/tri).
