@@ -193,6 +193,7 @@ pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
         threads: 0,
         light: job.variant.light,
         sampler: job.variant.sampler,
+        rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
     };
     let cancel = AtomicBool::new(false);
     let r = render(scene, &settings, budget, &cancel, |_| {})

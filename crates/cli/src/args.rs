@@ -218,6 +218,13 @@ pub struct RenderArgs {
     #[arg(long, value_name = "D", value_parser = parse_depth)]
     pub max_depth: Option<u32>,
 
+    /// Russian roulette starts at the vertex that ends path segment N
+    /// (counted as --max-depth; Mitsuba 3's rr_depth, whose default is 5).
+    /// It changes the noise and the time per sample, not the expected image.
+    #[arg(long, value_name = "N", default_value_t = lumis_integrators::DEFAULT_RR_DEPTH,
+          value_parser = clap::value_parser!(u32).range(1..=lumis_integrators::SAFETY_DEPTH_CAP as i64))]
+    pub rr_depth: u32,
+
     /// Seed of all random streams; the image is a pure function of the scene,
     /// the settings and the seed (not of --threads).
     #[arg(long, value_name = "S", default_value_t = 0)]

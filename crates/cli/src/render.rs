@@ -64,6 +64,8 @@ struct Stats {
     threads: usize,
     /// `null` when unbounded.
     max_depth: Option<u32>,
+    /// `--rr-depth`: the segment whose vertex starts Russian roulette.
+    rr_depth: u32,
     /// "spp", "time" or "ray-budget".
     budget: &'static str,
     budget_value: f64,
@@ -334,6 +336,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             selection: a.light_selection,
         },
         sampler: a.sampler.into(),
+        rr_depth: a.rr_depth,
     };
     let (budget, budget_name, budget_value) = budget_of(a, &scene);
     let plan = crate::resume::plan(a, &scene, &settings, budget, &output)?;
@@ -421,6 +424,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             seed: a.seed,
             threads: used_threads,
             max_depth: (max_depth != UNBOUNDED_DEPTH).then_some(max_depth),
+            rr_depth: settings.rr_depth,
             budget: budget_name,
             budget_value,
             scene: a.scene.display().to_string(),

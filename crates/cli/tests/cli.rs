@@ -417,6 +417,7 @@ fn stats_json_has_the_documented_keys() {
     assert_eq!(v["seed"], 7);
     assert_eq!(v["threads"], 2);
     assert_eq!(v["max_depth"], 5);
+    assert_eq!(v["rr_depth"], 3);
     assert_eq!(v["scene"], scene.as_str());
     assert_eq!(v["interrupted"], false);
     assert_eq!(v["rays_camera"], 32 * 24 * 3);
@@ -471,6 +472,37 @@ fn ray_budget_and_time_budget() {
     let v = read_json(&stats);
     assert!(v["spp"].as_u64().unwrap() >= 1);
     assert!(v["seconds"].as_f64().unwrap() >= 0.2);
+}
+
+/// `--rr-depth` changes the image (where roulette starts), and roulette
+/// from the first hit with a depth cap of 1 cannot: paths of one segment
+/// never reach a roulette.
+#[test]
+fn rr_depth_is_where_roulette_starts() {
+    let d = TempDir::new("rr_depth");
+    let scene = write_obj_scene(&d);
+    let run = |name: &str, extra: &[&str]| {
+        let out = d.s(name);
+        let mut args = vec!["--width", "24", "--spp", "4", "--max-depth", "6"];
+        args.extend_from_slice(extra);
+        expect_code(&render(&scene, &out, &args), 0);
+        lumis_cli::read_exr(Path::new(&out)).unwrap()
+    };
+    let default = run("default.exr", &[]);
+    let three = run("three.exr", &["--rr-depth", "3"]);
+    let one = run("one.exr", &["--rr-depth", "1"]);
+    let late = run("late.exr", &["--rr-depth", "6"]);
+    assert_eq!(lumis_cli::diff(&default, &three).unwrap().mse, 0.0);
+    assert!(lumis_cli::diff(&default, &one).unwrap().mse > 0.0);
+    assert!(lumis_cli::diff(&default, &late).unwrap().mse > 0.0);
+    let direct = |name: &str, rr: &str| {
+        let out = d.s(name);
+        let args = ["--width", "24", "--spp", "4", "--max-depth", "1", "--rr-depth", rr];
+        expect_code(&render(&scene, &out, &args), 0);
+        lumis_cli::read_exr(Path::new(&out)).unwrap()
+    };
+    let (a, b) = (direct("d1.exr", "1"), direct("d5.exr", "5"));
+    assert_eq!(lumis_cli::diff(&a, &b).unwrap().mse, 0.0);
 }
 
 #[test]
@@ -957,6 +989,8 @@ fn bad_numbers_are_usage_errors() {
         ["--ray-budget", "0"],
         ["--ray-budget", "inf"],
         ["--max-depth", "0"],
+        ["--rr-depth", "0"],
+        ["--rr-depth", "-1"],
         ["--threads", "0"],
         ["--seed", "-1"],
         ["--exposure", "nan"],

@@ -25,6 +25,7 @@ fn settings(kind: IntegratorKind) -> RenderSettings {
         threads: 0,
         light: Default::default(),
         sampler: Default::default(),
+        rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
     }
 }
 

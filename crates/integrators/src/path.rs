@@ -48,6 +48,9 @@ pub(crate) struct PathParams {
     pub max_depth: u32,
     /// Light sampling and selection (`--light-sampling`, `--light-selection`).
     pub light: LightOptions,
+    /// Russian roulette starts on the vertex that ends this segment
+    /// (`RenderSettings::rr_depth`).
+    pub rr_depth: u32,
     #[cfg(feature = "bias-injection")]
     pub bias: Bias,
     /// Profiling only: trace every ray twice, so that the time difference is
@@ -116,9 +119,6 @@ enum BiasKind {
     LightSample,
     BsdfHit,
 }
-
-/// Russian roulette starts on the vertex that ends this segment.
-const RR_START_SEGMENT: u32 = 3;
 
 /// Radiance arriving at the camera along `ray` (the camera ray, already
 /// counted by the caller), estimated by one path. `light_memo` may come from
@@ -287,7 +287,7 @@ pub(crate) fn radiance(
         prev_sp = sp;
 
         // --- Russian roulette (survival q = min(1, max(β·η_scale)), β /= q).
-        if segment >= RR_START_SEGMENT {
+        if segment >= params.rr_depth {
             let q = (beta * eta_scale).max_element().min(1.0);
             if q < 1.0 {
                 if !(u_rr < q) {

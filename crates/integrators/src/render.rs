@@ -221,6 +221,7 @@ impl<'s> Renderer<'s> {
                 kind: settings.integrator,
                 max_depth: settings.max_depth.min(SAFETY_DEPTH_CAP),
                 light: settings.light,
+                rr_depth: settings.rr_depth,
                 #[cfg(feature = "bias-injection")]
                 bias: Bias::None,
                 #[cfg(feature = "bias-injection")]

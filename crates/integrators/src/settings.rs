@@ -19,6 +19,19 @@ pub const UNBOUNDED_DEPTH: u32 = u32::MAX;
 /// infinite anyway). Its bias is the throughput left after 65 536 bounces.
 pub const SAFETY_DEPTH_CAP: u32 = 65_536;
 
+/// Default [`RenderSettings::rr_depth`]: Russian roulette from the third
+/// vertex on (Mitsuba 3's path tracer starts at 5).
+///
+/// Measured on the generated scenes (256², 64 spp, depth 8, MIS, Sobol,
+/// 4 seeds each; cost = relMSE × rays traced, relative to a start at 3):
+/// starting at 5 costs 0.87× on the small-light Cornell box and 0.85× under
+/// the huge lamp, where deep paths still carry light that early roulette
+/// makes noisy, but 1.07× on Veach's scene and 1.10× with 300 lights, where
+/// they carry almost none and cost full price. No start wins everywhere, so
+/// the default stays 3; `--rr-depth 5` matches Mitsuba for side-by-side
+/// comparisons.
+pub const DEFAULT_RR_DEPTH: u32 = 3;
+
 /// The estimator: which strategy completes a path.
 ///
 /// All three estimate the same image (they are unbiased); they differ in noise.
@@ -107,10 +120,17 @@ pub struct RenderSettings {
     pub light: LightOptions,
     /// Where the path loop's uniform numbers come from (default: Sobol).
     pub sampler: SamplerKind,
+    /// Russian roulette starts on the vertex that ends path segment
+    /// `rr_depth` (the camera ray's hit ends segment 1), counted as Mitsuba
+    /// 3's `rr_depth` is: 1 = from the first hit on; a value at or past
+    /// `max_depth` turns it off for bounded paths (0 acts as 1). Default
+    /// [`DEFAULT_RR_DEPTH`]. It changes the noise, not the expected image.
+    pub rr_depth: u32,
 }
 
 impl Default for RenderSettings {
-    /// MIS, 512×512, `max_depth` 8, seed 0, all cores, Sobol sampler.
+    /// MIS, 512×512, `max_depth` 8, seed 0, all cores, Sobol sampler,
+    /// roulette from the third vertex.
     fn default() -> Self {
         Self {
             integrator: IntegratorKind::Mis,
@@ -121,6 +141,7 @@ impl Default for RenderSettings {
             threads: 0,
             light: LightOptions::default(),
             sampler: SamplerKind::Sobol,
+            rr_depth: DEFAULT_RR_DEPTH,
         }
     }
 }

@@ -3,7 +3,7 @@
 //! Each pixel of these images is an independent estimate of the same value,
 //! so the image mean has standard error sd(pixels)/√N; the tolerance is
 //! `Z` standard errors (Z = 5: two-sided p ≈ 6e-7 per check, < 1e-4 for the
-//! file's ~40 checks by Bonferroni) plus a small slack stated per test where
+//! file's ~60 checks by Bonferroni) plus a small slack stated per test where
 //! the scene itself deviates from the formula.
 
 mod common;
@@ -11,7 +11,7 @@ mod common;
 use common::*;
 use glam::{Mat4, Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
-use lumis_integrators::{Image, IntegratorKind, UNBOUNDED_DEPTH};
+use lumis_integrators::{DEFAULT_RR_DEPTH, Image, IntegratorKind, RenderSettings, UNBOUNDED_DEPTH};
 use lumis_materials::{Bsdf, Material, Rgb};
 use lumis_scene::{Camera, Scene};
 
@@ -60,7 +60,9 @@ fn furnace_sphere(albedo: f32, le: f32, inward: bool, shading_normals: bool, sub
 
 /// Furnace: inside a closed diffuse enclosure of albedo ρ whose walls all
 /// emit L_e, the radiance is L_e·Σρᵏ = L_e/(1 − ρ) in every direction
-/// (unbounded depth, Russian roulette).
+/// (unbounded depth, Russian roulette), wherever roulette starts: from the
+/// first hit (`rr_depth` 1, where every path is at stake and a wrong
+/// survival weight shows at once), the default, and the sixth vertex.
 #[test]
 fn furnace_radiance_is_le_over_one_minus_albedo() {
     let (rho, le) = (0.6f32, 0.8f32);
@@ -78,8 +80,19 @@ fn furnace_radiance_is_le_over_one_minus_albedo() {
     ];
     for (name, scene) in &scenes {
         for kind in IntegratorKind::ALL {
-            let img = render_spp(scene, settings(kind, 32, UNBOUNDED_DEPTH, 11), 16);
-            check(&format!("furnace {name} {kind}"), &img, expected, 1e-4);
+            for rr_depth in [1, DEFAULT_RR_DEPTH, 6] {
+                let s = RenderSettings {
+                    rr_depth,
+                    ..settings(kind, 32, UNBOUNDED_DEPTH, 11)
+                };
+                let img = render_spp(scene, s, 16);
+                check(
+                    &format!("furnace {name} {kind} rr_depth {rr_depth}"),
+                    &img,
+                    expected,
+                    1e-4,
+                );
+            }
         }
     }
 }

@@ -75,6 +75,7 @@ fn all_scenes_render_finite() {
                 threads: 0,
                 light: Default::default(),
                 sampler: Default::default(),
+                rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
             };
             let img = render_spp(&scene, s, 2);
             assert_finite(&img, &format!("{} {kind}", path.display()));

@@ -223,6 +223,7 @@ pub fn settings(kind: IntegratorKind, size: u32, max_depth: u32, seed: u64) -> R
         threads: 0,
         light: Default::default(),
         sampler: Default::default(),
+        rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
     }
 }
 
