@@ -497,7 +497,16 @@ fn rr_depth_is_where_roulette_starts() {
     assert!(lumis_cli::diff(&default, &late).unwrap().mse > 0.0);
     let direct = |name: &str, rr: &str| {
         let out = d.s(name);
-        let args = ["--width", "24", "--spp", "4", "--max-depth", "1", "--rr-depth", rr];
+        let args = [
+            "--width",
+            "24",
+            "--spp",
+            "4",
+            "--max-depth",
+            "1",
+            "--rr-depth",
+            rr,
+        ];
         expect_code(&render(&scene, &out, &args), 0);
         lumis_cli::read_exr(Path::new(&out)).unwrap()
     };
