@@ -25,11 +25,14 @@
 //! more than their power: the descent stops there and picks one of the
 //! subtree's lights in proportion to its power Φ, by a binary search in
 //! prefix sums of Φ over the leaves (in f64, with a 53-bit uniform from the
-//! stream, so even a subtree of 2^20 lights is chosen from exactly). It does
-//! so only below the decisions that `sample_reusing` takes from the point's
-//! coordinate (those keep choice and point one stratified sample; on Veach's
-//! scene truncating them too raised relMSE by 58 %): all three descents track
-//! the same reuse condition, which depends only on the path's probabilities. The
+//! stream, so even a subtree of 2^20 lights is chosen from exactly;
+//! `sample_reusing` takes the point's coordinate instead, and rescales it).
+//! It does so only below the first decision where the path's probability or
+//! the decision's smaller side is under [`TRUNCATE_BELOW_PROBABILITY`]
+//! (1/16), which until session 7 was where `sample_reusing` stopped reusing
+//! (truncating the reused decisions, then drawn from the stream, raised
+//! Veach's relMSE by 58 %): all three descents track the same condition,
+//! which depends only on the path's probabilities. The
 //! probability of a light is then the product of the branch probabilities
 //! down to that subtree times Φ_light/Φ_subtree; `pmf` stops at the same
 //! subtree by the same test. A small emissive sphere of hundreds of
@@ -558,13 +561,46 @@ impl LeafTriangle {
     }
 }
 
-/// Smallest cumulative and per-decision probability at which
-/// [`LightBvh::sample_reusing`] still draws a decision from the rescaled
-/// point coordinate (see there).
-pub const REUSE_MIN_PROBABILITY: f32 = 1.0 / 16.0;
+/// The descent may truncate (choose by power, see "Far subtrees") only
+/// below the first decision at which the path's probability so far, or the
+/// decision's smaller side, is under this. All three descents (`sample`,
+/// `sample_reusing`, `pmf`) apply the same rule, so they truncate at the same
+/// node. (Until session 7 this was also where `sample_reusing` stopped
+/// taking decisions from the point's coordinate; see there.)
+pub const TRUNCATE_BELOW_PROBABILITY: f32 = 1.0 / 16.0;
+
+/// [`LightBvh::sample_reusing`] takes a decision from the point's
+/// coordinate while the path's probability times the decision's smaller
+/// side is at least this (2^-29): the coordinate's resolution, 2^-53 over
+/// that product, then stays below the f32 rounding (2^-24) of the pmf it
+/// reports.
+pub const REUSE_MIN_PROBABILITY: f64 = 1.0 / (1u64 << 29) as f64;
 
 /// The largest f32 below 1.
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+/// The largest f64 below 1.
+const ONE_MINUS_EPSILON_F64: f64 = 1.0 - f64::EPSILON / 2.0;
+
+/// `u` (a uniform on [0, 1) on a grid of 2^-23 or finer, as the samplers
+/// give: Sobol 2^-23, PCG32 2^-24) spread over its 2^-23 cell by `jitter` (a
+/// 53-bit uniform independent of it): floor(u·2^23) + jitter, over 2^23. The
+/// result is uniform on [0, 1) to f64 precision (2^-53 absolute) and in the same 2^-23 cell,
+/// so every stratum of `u` keeps its points.
+#[inline]
+fn dithered_unit(u: f32, jitter: f64) -> f64 {
+    const CELLS: f64 = (1u64 << 23) as f64;
+    let cell = (u.clamp(0.0, ONE_MINUS_EPSILON) as f64 * CELLS).floor();
+    // cell + jitter rounds to f64's spacing there (2^-30 for the last cells),
+    // and may round up to the next cell: stay below it.
+    let end = f64::from_bits(((cell + 1.0) / CELLS).to_bits() - 1);
+    ((cell + jitter) / CELLS).min(end)
+}
+
+/// `u` as an f32 uniform on [0, 1) (rounded to nearest, never 1).
+#[inline]
+fn unit_f32(u: f64) -> f32 {
+    (u as f32).clamp(0.0, ONE_MINUS_EPSILON)
+}
 
 /// Number of buckets of the binned build per axis (pbrt-v4: 12).
 const BUCKETS: usize = 12;
@@ -731,6 +767,21 @@ impl LightBvh {
         (self.leaf_light[j], self.leaf_share(i, j))
     }
 
+    /// [`LightBvh::choose_by_power`] with `u` reused: also returns where
+    /// `u` fell inside the chosen leaf's share, rescaled to [0, 1).
+    #[inline]
+    fn choose_by_power_reusing(&self, i: usize, u: f64) -> (u32, f32, f64) {
+        let (lo, hi) = self.leaf_range[i];
+        let (c_lo, c_hi) = (self.leaf_cdf[lo as usize], self.leaf_cdf[hi as usize]);
+        let target = c_lo + u * (c_hi - c_lo);
+        let cdf = &self.leaf_cdf[lo as usize + 1..=hi as usize];
+        let j = (lo as usize + cdf.partition_point(|&c| c <= target)).min(hi as usize - 1);
+        let (a, b) = (self.leaf_cdf[j], self.leaf_cdf[j + 1]);
+        let rest = ((target - a) / (b - a)).clamp(0.0, ONE_MINUS_EPSILON_F64);
+        let rest = if rest.is_finite() { rest } else { 0.0 };
+        (self.leaf_light[j], self.leaf_share(i, j), rest)
+    }
+
     /// Φ of the leaf at position `j` over Φ of node `i` (`j` in its range).
     #[inline]
     fn leaf_share(&self, i: usize, j: usize) -> f32 {
@@ -778,8 +829,9 @@ impl LightBvh {
         let mut uc = u.x;
         let mut pmf = 1.0f32;
         let mut i = 0usize;
-        // Whether `sample_reusing` would still be reusing here: the descent
-        // is truncated only past that point, in all three descents alike.
+        // False once a decision fell under TRUNCATE_BELOW_PROBABILITY: the
+        // descent is truncated only past that point, in all three descents
+        // alike.
         let mut reusable = true;
         loop {
             let node = &self.nodes[i];
@@ -800,7 +852,8 @@ impl LightBvh {
                 return None;
             }
             let pl = cl / total;
-            reusable &= pmf >= REUSE_MIN_PROBABILITY && pl.min(1.0 - pl) >= REUSE_MIN_PROBABILITY;
+            reusable &=
+                pmf >= TRUNCATE_BELOW_PROBABILITY && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY;
             if uc < pl {
                 pmf *= pl;
                 i = l;
@@ -814,7 +867,7 @@ impl LightBvh {
 
     /// Select a light as [`LightBvh::sample`] does, with the same
     /// probabilities (so [`LightBvh::pmf`] holds for it too), but take the
-    /// first decisions from `u_reuse`, one coordinate of the light point's 2D
+    /// decisions from `u_reuse`, one coordinate of the light point's 2D
     /// sample, and return that coordinate rescaled to a fresh uniform on
     /// [0, 1) for the point (the light, its pmf, the rescaled coordinate).
     ///
@@ -822,15 +875,25 @@ impl LightBvh {
     /// the point on it are then one stratified 2D sample over the union of
     /// the triangles (Mitsuba 3's `sample_reuse`), instead of a stratified
     /// point inside a triangle chosen by an unrelated number: a lamp of two
-    /// triangles gets its 2D strata over the whole quad.
+    /// triangles gets its 2D strata over the whole quad, a sphere of hundreds
+    /// of triangles over the whole sphere.
     ///
-    /// Exactness: a decision of probability q from a uniform rescaled by the
-    /// cumulative probability P so far is drawn from a grid of 2^24·P points,
-    /// so its probability is off by at most 2^-24/P. Reuse stops (the
-    /// remaining decisions come from the hashed stream, as in `sample`) at
-    /// the first decision where P or min(q, 1 − q) is below
-    /// [`REUSE_MIN_PROBABILITY`] (1/16): every decision's relative error stays
-    /// below 2^-16.
+    /// Exactness: `u_reuse` is first spread over its 2^-23 cell by 53 bits
+    /// from the hashed stream ([`dithered_unit`]), so the coordinate is
+    /// uniform to f64 precision. Each decision (left with probability q) is
+    /// `u < q`, after which `u` is rescaled in f64 to [0, 1) again: its
+    /// resolution after a path of probability P is 2^-53/P, so a decision is
+    /// taken with its probability to 2^-53/(P·min(q, 1 − q)) relative, below
+    /// the f32 rounding of the reported pmf while that product is at least
+    /// [`REUSE_MIN_PROBABILITY`] (2^-29); past it the remaining decisions
+    /// come from the stream and `u` goes to the point as it is. A truncated subtree (see "Far subtrees") chooses its
+    /// light from `u` in proportion to power, and rescales it too.
+    ///
+    /// Until session 7 the coordinate was rescaled in f32 (2^-24/P
+    /// resolution), so reuse had to stop where P or min(q, 1 − q) fell under
+    /// 1/16: on Veach's scene, whose spheres hold hundreds of triangles,
+    /// choosing among the last ones by an unrelated number cost 23 % in
+    /// relMSE at 64 spp (12 % with 300 lights).
     ///
     /// `memo` keeps the sibling importances for this receiver's
     /// [`LightBvh::pmf`] (see [`LightMemo`]).
@@ -847,23 +910,27 @@ impl LightBvh {
             return None;
         }
         let mut stream = Stream::new(Vec2::new(u_sel.x, u_sel.y + u_reuse));
+        let mut u = dithered_unit(u_reuse, stream.next_f64());
         let mut reusing = true;
-        let mut u = u_reuse;
+        // As `sample`'s `!reusable`: the descent may truncate from here on.
+        let mut truncatable = false;
         let mut pmf = 1.0f32;
         let mut i = 0usize;
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
                 if i > 0 || self.query[i].importance(p, n) > 0.0 {
-                    return Some((node.child_or_light, pmf, u));
+                    return Some((node.child_or_light, pmf, unit_f32(u)));
                 }
                 return None;
             }
-            if !reusing && self.truncates(i, p) {
-                // Past reuse: the choice by power takes a 53-bit number from
-                // the stream; `u` is left to the point (a fresh uniform).
+            if truncatable && self.truncates(i, p) {
+                if reusing {
+                    let (light, q, rest) = self.choose_by_power_reusing(i, u);
+                    return Some((light, pmf * q, unit_f32(rest)));
+                }
                 let (light, q) = self.choose_by_power(i, stream.next_f64());
-                return Some((light, pmf * q, u));
+                return Some((light, pmf * q, unit_f32(u)));
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n, memo);
@@ -872,19 +939,22 @@ impl LightBvh {
                 return None;
             }
             let pl = cl / total;
-            reusing &= pmf >= REUSE_MIN_PROBABILITY && pl.min(1.0 - pl) >= REUSE_MIN_PROBABILITY;
-            let uc = if reusing { u } else { stream.next() };
-            if uc < pl {
+            truncatable |= !(pmf >= TRUNCATE_BELOW_PROBABILITY
+                && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY);
+            reusing &= pmf as f64 * pl.min(1.0 - pl) as f64 >= REUSE_MIN_PROBABILITY;
+            let q = pl as f64;
+            let uc = if reusing { u } else { stream.next() as f64 };
+            if uc < q {
                 pmf *= pl;
                 i = l;
                 if reusing {
-                    u = (u / pl).min(ONE_MINUS_EPSILON);
+                    u = (u / q).min(ONE_MINUS_EPSILON_F64);
                 }
             } else {
                 pmf *= 1.0 - pl;
                 i = r;
                 if reusing {
-                    u = ((u - pl) / (1.0 - pl)).clamp(0.0, ONE_MINUS_EPSILON);
+                    u = ((u - q) / (1.0 - q)).clamp(0.0, ONE_MINUS_EPSILON_F64);
                 }
             }
         }
@@ -924,7 +994,8 @@ impl LightBvh {
                 return 0.0;
             }
             let pl = cl / total;
-            reusable &= pmf >= REUSE_MIN_PROBABILITY && pl.min(1.0 - pl) >= REUSE_MIN_PROBABILITY;
+            reusable &=
+                pmf >= TRUNCATE_BELOW_PROBABILITY && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY;
             if bits & 1 == 0 {
                 pmf *= pl;
                 i = l;
@@ -1252,4 +1323,42 @@ fn split(
         return median(items, axis);
     }
     (mid, Some(lb), Some(rb))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The dithered coordinate stays in its 2^-23 cell (so strata keep their
+    /// points), below 1, and spans the whole cell as the jitter does.
+    #[test]
+    fn dithered_unit_fills_its_cell() {
+        let cell = 1.0 / (1u64 << 23) as f64;
+        let grid24 = 1.0 / (1u64 << 24) as f32;
+        for u in [
+            0.0,
+            grid24,
+            2.0 * grid24,
+            3.0 * grid24,
+            0.25,
+            0.5 + grid24,
+            0.7,
+            ONE_MINUS_EPSILON,
+        ] {
+            let lo = (u as f64 / cell).floor() * cell;
+            for jitter in [0.0, 1e-9, 0.5, ONE_MINUS_EPSILON_F64] {
+                let d = dithered_unit(u, jitter);
+                assert!(
+                    (lo..lo + cell).contains(&d) && d < 1.0,
+                    "{u} {jitter} -> {d}"
+                );
+                assert!(
+                    ((d - lo) / cell - jitter).abs() < 1e-6,
+                    "{u} {jitter} -> {d}"
+                );
+            }
+        }
+        assert_eq!(unit_f32(ONE_MINUS_EPSILON_F64), ONE_MINUS_EPSILON);
+        assert_eq!(unit_f32(0.0), 0.0);
+    }
 }
