@@ -569,6 +569,14 @@ impl LeafTriangle {
 /// taking decisions from the point's coordinate; see there.)
 pub const TRUNCATE_BELOW_PROBABILITY: f32 = 1.0 / 16.0;
 
+/// Whether a decision (left with probability `pl`, on a path of probability
+/// `pmf` so far) lets the descent truncate below it
+/// ([`TRUNCATE_BELOW_PROBABILITY`]).
+#[inline]
+fn opens_truncation(pmf: f32, pl: f32) -> bool {
+    !(pmf >= TRUNCATE_BELOW_PROBABILITY && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY)
+}
+
 /// [`LightBvh::sample_reusing`] takes a decision from the point's
 /// coordinate while the path's probability times the decision's smaller
 /// side is at least this (2^-29): the coordinate's resolution, 2^-53 over
@@ -758,24 +766,29 @@ impl LightBvh {
     /// proportion to Φ, and its probability within the node.
     #[inline]
     fn choose_by_power(&self, i: usize, u: f64) -> (u32, f32) {
+        let (j, _) = self.power_leaf(i, u);
+        (self.leaf_light[j], self.leaf_share(i, j))
+    }
+
+    /// The leaf position `j` that `u` picks in node `i`'s prefix sums of Φ,
+    /// and where it falls in Φ units (`cdf[j] ≤ target < cdf[j + 1]`, to
+    /// rounding).
+    #[inline]
+    fn power_leaf(&self, i: usize, u: f64) -> (usize, f64) {
         let (lo, hi) = self.leaf_range[i];
         let (c_lo, c_hi) = (self.leaf_cdf[lo as usize], self.leaf_cdf[hi as usize]);
         let target = c_lo + u * (c_hi - c_lo);
         // The first leaf j in [lo, hi) with cdf[j + 1] > target.
         let cdf = &self.leaf_cdf[lo as usize + 1..=hi as usize];
         let j = (lo as usize + cdf.partition_point(|&c| c <= target)).min(hi as usize - 1);
-        (self.leaf_light[j], self.leaf_share(i, j))
+        (j, target)
     }
 
     /// [`LightBvh::choose_by_power`] with `u` reused: also returns where
     /// `u` fell inside the chosen leaf's share, rescaled to [0, 1).
     #[inline]
     fn choose_by_power_reusing(&self, i: usize, u: f64) -> (u32, f32, f64) {
-        let (lo, hi) = self.leaf_range[i];
-        let (c_lo, c_hi) = (self.leaf_cdf[lo as usize], self.leaf_cdf[hi as usize]);
-        let target = c_lo + u * (c_hi - c_lo);
-        let cdf = &self.leaf_cdf[lo as usize + 1..=hi as usize];
-        let j = (lo as usize + cdf.partition_point(|&c| c <= target)).min(hi as usize - 1);
+        let (j, target) = self.power_leaf(i, u);
         let (a, b) = (self.leaf_cdf[j], self.leaf_cdf[j + 1]);
         let rest = ((target - a) / (b - a)).clamp(0.0, ONE_MINUS_EPSILON_F64);
         let rest = if rest.is_finite() { rest } else { 0.0 };
@@ -829,10 +842,9 @@ impl LightBvh {
         let mut uc = u.x;
         let mut pmf = 1.0f32;
         let mut i = 0usize;
-        // False once a decision fell under TRUNCATE_BELOW_PROBABILITY: the
-        // descent is truncated only past that point, in all three descents
-        // alike.
-        let mut reusable = true;
+        // The descent may truncate from here on (`opens_truncation`; the
+        // same in all three descents).
+        let mut truncatable = false;
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
@@ -841,7 +853,7 @@ impl LightBvh {
                 }
                 return None;
             }
-            if !reusable && self.truncates(i, p) {
+            if truncatable && self.truncates(i, p) {
                 let (light, q) = self.choose_by_power(i, stream.next_f64());
                 return Some((light, pmf * q));
             }
@@ -852,8 +864,7 @@ impl LightBvh {
                 return None;
             }
             let pl = cl / total;
-            reusable &=
-                pmf >= TRUNCATE_BELOW_PROBABILITY && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY;
+            truncatable |= opens_truncation(pmf, pl);
             if uc < pl {
                 pmf *= pl;
                 i = l;
@@ -912,7 +923,7 @@ impl LightBvh {
         let mut stream = Stream::new(Vec2::new(u_sel.x, u_sel.y + u_reuse));
         let mut u = dithered_unit(u_reuse, stream.next_f64());
         let mut reusing = true;
-        // As `sample`'s `!reusable`: the descent may truncate from here on.
+        // As in `sample`: the descent may truncate from here on.
         let mut truncatable = false;
         let mut pmf = 1.0f32;
         let mut i = 0usize;
@@ -939,8 +950,7 @@ impl LightBvh {
                 return None;
             }
             let pl = cl / total;
-            truncatable |= !(pmf >= TRUNCATE_BELOW_PROBABILITY
-                && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY);
+            truncatable |= opens_truncation(pmf, pl);
             reusing &= pmf as f64 * pl.min(1.0 - pl) as f64 >= REUSE_MIN_PROBABILITY;
             let q = pl as f64;
             let uc = if reusing { u } else { stream.next() as f64 };
@@ -975,7 +985,7 @@ impl LightBvh {
         let mut bits = trail;
         let mut pmf = 1.0f32;
         let mut i = 0usize;
-        let mut reusable = true; // as in `sample`
+        let mut truncatable = false; // as in `sample`
         loop {
             let node = &self.nodes[i];
             if node.is_leaf {
@@ -984,7 +994,7 @@ impl LightBvh {
                 }
                 return 0.0;
             }
-            if !reusable && self.truncates(i, p) {
+            if truncatable && self.truncates(i, p) {
                 return pmf * self.power_share_in(i, light);
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
@@ -994,8 +1004,7 @@ impl LightBvh {
                 return 0.0;
             }
             let pl = cl / total;
-            reusable &=
-                pmf >= TRUNCATE_BELOW_PROBABILITY && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY;
+            truncatable |= opens_truncation(pmf, pl);
             if bits & 1 == 0 {
                 pmf *= pl;
                 i = l;
