@@ -37,6 +37,52 @@ pub fn sample_triangle_barycentric(u: Vec2) -> Vec3 {
     Vec3::new(b0, b1, b2)
 }
 
+/// Barycentric coordinates `(b0, b1, b2)` of a uniform point on a triangle,
+/// from `u ∈ [0, 1)²`, by Heitz's low-distortion map (Heitz 2019, "A
+/// Low-Distortion Map Between Triangle and Square"; pbrt-v4
+/// `SampleUniformTriangle`): for u0 < u1, b0 = u0/2 and b1 = u1 − b0, else
+/// b1 = u1/2 and b0 = u0 − b1. Density 2 on the barycentric simplex, i.e.
+/// `1 / area`, like the parallelogram method; unlike it the map is a
+/// continuous bijection (no fold), so a stratified set of `u` stays
+/// stratified on the triangle: the parallelogram method lays the square's
+/// far half over its near half, and two strata land on one place.
+/// Inverse: [`invert_triangle_low_distortion`].
+///
+/// ```
+/// use lumis_sampling::triangle::{invert_triangle_low_distortion, sample_triangle_low_distortion};
+/// use glam::Vec2;
+/// let u = Vec2::new(0.9, 0.8);
+/// let b = sample_triangle_low_distortion(u);
+/// assert!(b.min_element() >= 0.0 && (b.x + b.y + b.z - 1.0).abs() < 1e-6);
+/// assert!((invert_triangle_low_distortion(b) - u).abs().max_element() < 1e-6);
+/// ```
+#[inline]
+#[must_use]
+pub fn sample_triangle_low_distortion(u: Vec2) -> Vec3 {
+    let (b0, b1) = if u.x < u.y {
+        let b0 = 0.5 * u.x;
+        (b0, u.y - b0)
+    } else {
+        let b1 = 0.5 * u.y;
+        (u.x - b1, b1)
+    };
+    // b0 + b1 ≤ max(u) < 1 in exact arithmetic; clamp the rounding.
+    let b2 = ((1.0 - b0) - b1).max(0.0);
+    Vec3::new(b0, b1, b2)
+}
+
+/// The `u` that [`sample_triangle_low_distortion`] maps to barycentric
+/// coordinates `b` (pbrt-v4 `InvertUniformTriangleSample`).
+#[inline]
+#[must_use]
+pub fn invert_triangle_low_distortion(b: Vec3) -> Vec2 {
+    if b.x > b.y {
+        Vec2::new(b.x + b.y, 2.0 * b.y)
+    } else {
+        Vec2::new(2.0 * b.x, b.x + b.y)
+    }
+}
+
 /// A uniform point on triangle `(p0, p1, p2)` and its barycentric
 /// coordinates `(b0, b1, b2)` (`point = b0·p0 + b1·p1 + b2·p2`), from
 /// `u ∈ [0, 1)²`. Density `1 /` [`triangle_area`] with respect to area; see

@@ -4,15 +4,17 @@
 use glam::{Vec2, Vec3};
 use lumis_sampling::chi2::{chi2_test, sidak_alpha};
 use lumis_sampling::rng::Pcg32;
+use lumis_sampling::sampler::sobol_4d_first_set;
 use lumis_sampling::triangle::{
-    sample_triangle, sample_triangle_barycentric, triangle_area, uniform_triangle_pdf,
+    invert_triangle_low_distortion, sample_triangle, sample_triangle_barycentric,
+    sample_triangle_low_distortion, triangle_area, uniform_triangle_pdf,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, RngSeed, TestRunner};
 
 const FAMILY_ALPHA: f64 = 0.01;
 /// Passing chi-square tests in this file.
-const PASSING_TESTS: usize = 1;
+const PASSING_TESTS: usize = 2;
 
 /// Index of the sub-triangle, among the 4^k = m² congruent ones obtained by
 /// `k` midpoint subdivisions of the barycentric simplex `{b1, b2 ≥ 0,
@@ -69,6 +71,71 @@ fn barycentric_sampling_is_uniform() {
     let out = triangle_chi2(4, 1_000_000, 1, sample_triangle_barycentric);
     assert_eq!(out.dof, 255);
     assert!(out.passes(alpha), "{out}");
+}
+
+#[test]
+fn low_distortion_sampling_is_uniform() {
+    let alpha = sidak_alpha(FAMILY_ALPHA, PASSING_TESTS);
+    let out = triangle_chi2(4, 1_000_000, 4, sample_triangle_low_distortion);
+    assert_eq!(out.dof, 255);
+    assert!(out.passes(alpha), "{out}");
+}
+
+/// Heitz's map is a bijection of the square onto the triangle: the inverse
+/// gives back every `u` (the parallelogram method's fold cannot: its two
+/// halves land on one triangle).
+#[test]
+fn low_distortion_map_inverts() {
+    let n = 97;
+    for i in 0..n {
+        for j in 0..n {
+            let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+            let b = sample_triangle_low_distortion(u);
+            assert!(
+                b.min_element() >= 0.0 && (b.element_sum() - 1.0).abs() < 1e-6,
+                "{b}"
+            );
+            let back = invert_triangle_low_distortion(b);
+            assert!(
+                (back - u).abs().max_element() < 2e-6,
+                "{u} -> {b} -> {back}"
+            );
+        }
+    }
+    let folded = Vec2::new(0.9, 0.8);
+    let back = invert_triangle_low_distortion(sample_triangle_barycentric(folded));
+    assert!((back - folded).abs().max_element() > 0.1);
+}
+
+/// Stratification kept: 256 points of an Owen-scrambled (0,2)-net estimate
+/// the mean of b1 over the triangle (1/3) with an RMS error over 64
+/// scrambles at most half the parallelogram method's, whose fold cuts the
+/// integrand along the diagonal (measured: 1.9e-4 against 5.0e-3).
+#[test]
+fn low_distortion_map_keeps_the_nets_strata() {
+    let rms = |map: fn(Vec2) -> Vec3| {
+        let mut sq = 0.0f64;
+        for seed in 0..64u32 {
+            let mean = (0..256u32)
+                .map(|i| {
+                    let p = sobol_4d_first_set(i, 0x9e37_79b9 ^ seed.wrapping_mul(0x85eb_ca6b));
+                    f64::from(map(Vec2::new(p[0], p[1])).y)
+                })
+                .sum::<f64>()
+                / 256.0;
+            sq += (mean - 1.0 / 3.0).powi(2);
+        }
+        (sq / 64.0).sqrt()
+    };
+    let (heitz, fold) = (
+        rms(sample_triangle_low_distortion),
+        rms(sample_triangle_barycentric),
+    );
+    println!("RMS error, 256 net points: Heitz {heitz:.3e}, parallelogram {fold:.3e}");
+    assert!(
+        heitz < 0.5 * fold,
+        "Heitz {heitz} against parallelogram {fold}"
+    );
 }
 
 #[test]
