@@ -86,16 +86,8 @@ fn furnace_radiance_is_le_over_one_minus_albedo() {
                     ..settings(kind, 32, UNBOUNDED_DEPTH, 11)
                 };
                 let img = render_spp(scene, s, 16);
-                // NEE in the box: a receiver near an edge sees the adjacent
-                // wall at grazing angles, where the light sample's weight
-                // has unbounded variance, so the mean of a finite render is
-                // skewed low and its standard error understated. Measured
-                // over 64 renders (32², 16 spp, rr_depth 3): median 0.6 %
-                // low, one render 38 % high, mean within one standard error
-                // of the runs (MIS: ±0.03 %). Allow 2 % there; the spheres
-                // check NEE tightly.
-                let slack = if *name == "box" && kind == IntegratorKind::Nee {
-                    0.02 * expected
+                let slack = if *name == "box" {
+                    furnace_box_slack(kind, expected)
                 } else {
                     1e-4
                 };
