@@ -592,8 +592,8 @@ const ONE_MINUS_EPSILON_F64: f64 = 1.0 - f64::EPSILON / 2.0;
 /// `u` (a uniform on [0, 1) on a grid of 2^-23 or finer, as the samplers
 /// give: Sobol 2^-23, PCG32 2^-24) spread over its 2^-23 cell by `jitter` (a
 /// 53-bit uniform independent of it): floor(u·2^23) + jitter, over 2^23. The
-/// result is uniform on [0, 1) to f64 precision (2^-53 absolute) and in the same 2^-23 cell,
-/// so every stratum of `u` keeps its points.
+/// result is uniform on [0, 1) to f64 precision (2^-53 absolute) and in the
+/// same 2^-23 cell, so every stratum of `u` keeps its points.
 #[inline]
 fn dithered_unit(u: f32, jitter: f64) -> f64 {
     const CELLS: f64 = (1u64 << 23) as f64;
@@ -897,14 +897,15 @@ impl LightBvh {
     /// taken with its probability to 2^-53/(P·min(q, 1 − q)) relative, below
     /// the f32 rounding of the reported pmf while that product is at least
     /// [`REUSE_MIN_PROBABILITY`] (2^-29); past it the remaining decisions
-    /// come from the stream and `u` goes to the point as it is. A truncated subtree (see "Far subtrees") chooses its
-    /// light from `u` in proportion to power, and rescales it too.
+    /// come from the stream and `u` goes to the point as it is. A truncated
+    /// subtree (see "Far subtrees") chooses its light from `u` in proportion
+    /// to power, and rescales it too.
     ///
     /// Until session 7 the coordinate was rescaled in f32 (2^-24/P
     /// resolution), so reuse had to stop where P or min(q, 1 − q) fell under
-    /// 1/16: on Veach's scene, whose spheres hold hundreds of triangles,
-    /// choosing among the last ones by an unrelated number cost 23 % in
-    /// relMSE at 64 spp (12 % with 300 lights).
+    /// 1/16, and on Veach's spheres (hundreds of triangles each) the last
+    /// decisions chose a triangle by a number unrelated to the point: reusing
+    /// all the way cut relMSE at 64 spp by 15 % there (4 % with 300 lights).
     ///
     /// `memo` keeps the sibling importances for this receiver's
     /// [`LightBvh::pmf`] (see [`LightMemo`]).
