@@ -8,7 +8,7 @@ use crate::build::{Prims, Splits, bounds, pre_split, run_ploc, valid_bounds};
 use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::spawn::gamma;
-use crate::wide::{self, Isa, Node8, NodeRay};
+use crate::wide::{self, Isa, Node8, NodeRay, WIDTH};
 use glam::{Vec3, Vec3A, Vec3Swizzles, Vec4};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
@@ -115,9 +115,9 @@ impl PreparedRay {
         let neg = [inv_dir.x < 0.0, inv_dir.y < 0.0, inv_dir.z < 0.0];
         Some(Self {
             node: NodeRay {
-                inv_dir: inv_dir.to_array(),
-                origin: o.to_array(),
-                slack: slack.to_array(),
+                inv_dir: inv_dir.extend(0.0).to_array(),
+                origin: o.extend(0.0).to_array(),
+                slack: slack.extend(0.0).to_array(),
                 near: [
                     neg[0] as usize * 3,
                     1 + neg[1] as usize * 3,
@@ -278,20 +278,25 @@ pub struct Accel {
 /// ~13 % slower without.
 const PREFETCH_MIN_BYTES: usize = 1 << 20;
 
-/// Traversal stack entry: the entry distance of a child and its reference
-/// (`Node8::child`, decoded by [`wide::decode`]).
-type Entry = (f32, u32);
-
 /// Capacity of the on-stack traversal stack. obvhs's CWBVH is at most 32
 /// levels deep (checked by its validation), so at most 7·32 + 1 entries are
 /// live; deeper trees spill to a `Vec` instead of failing.
 const STACK: usize = 256;
 
-/// LIFO of [`Entry`]s on the call stack, spilling to the heap past [`STACK`].
+/// LIFO of traversal entries (`u64`: see [`Accel::closest`]) on the call
+/// stack, spilling to the heap past [`STACK`] (never, for obvhs's trees).
+/// Growing the spill is a cold call apart, so that the length stays in a
+/// register on the hot path.
 struct Stack {
-    buf: [MaybeUninit<Entry>; STACK],
+    buf: [MaybeUninit<u64>; STACK],
     len: usize,
-    spill: Vec<Entry>,
+    spill: Vec<u64>,
+}
+
+#[cold]
+#[inline(never)]
+fn spill_push(spill: &mut Vec<u64>, e: u64) {
+    spill.push(e);
 }
 
 impl Stack {
@@ -305,17 +310,17 @@ impl Stack {
     }
 
     #[inline(always)]
-    fn push(&mut self, e: Entry) {
+    fn push(&mut self, e: u64) {
         if self.len < STACK {
             self.buf[self.len] = MaybeUninit::new(e);
             self.len += 1;
         } else {
-            self.spill.push(e);
+            spill_push(&mut self.spill, e);
         }
     }
 
     #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
+    fn pop(&mut self) -> Option<u64> {
         if !self.spill.is_empty() {
             return self.spill.pop();
         }
@@ -325,6 +330,18 @@ impl Stack {
         self.len -= 1;
         // SAFETY: entries below `len` were written by `push`.
         Some(unsafe { self.buf[self.len].assume_init() })
+    }
+
+    /// Pops entries until one whose entry distance (the key's upper half,
+    /// see [`Accel::closest`]) is at most `t`: its child reference.
+    #[inline(always)]
+    fn pop_nearer(&mut self, t: f32) -> Option<u32> {
+        loop {
+            let e = self.pop()?;
+            if (e >> 32) as u32 <= t.to_bits() {
+                return Some(e as u32);
+            }
+        }
     }
 }
 
@@ -702,6 +719,11 @@ impl Accel {
     /// entry distance along the ray, so the order follows the ray's direction
     /// and origin), and a popped child whose entry distance is beyond the
     /// closest hit so far is skipped.
+    ///
+    /// A stack entry is one `u64`: the entry distance's bits above the child
+    /// reference. Entry distances are never negative (nor −0), so their bits
+    /// order them as unsigned integers, and sorting the children is sorting
+    /// integers. The nearest child is visited at once, not pushed.
     #[inline(always)]
     fn closest<const KZ: usize, const FILTER: bool, const ISA: u8>(
         &self,
@@ -716,34 +738,36 @@ impl Accel {
         'traverse: loop {
             let n = &nodes[node];
             let (mut mask, tmin) = Self::node_test::<ISA>(n, &r.node, t_best);
-            // Collect the hit children and sort them by entry distance.
-            let mut hits = [(0.0f32, 0u32); 8];
-            let mut k = 0;
+            // The hit children's keys, farthest first.
+            let mut keys = [0u64; WIDTH];
+            let mut k = 0usize;
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let e = (tmin[i], n.child(i));
                 self.prefetch(n, i);
+                debug_assert!(tmin[i].to_bits() >> 31 == 0, "negative entry distance");
+                let key = (tmin[i].to_bits() as u64) << 32 | n.child(i) as u64;
                 let mut j = k;
-                while j > 0 && hits[j - 1].0 < e.0 {
-                    hits[j] = hits[j - 1];
+                while j > 0 && keys[(j - 1) % WIDTH] < key {
+                    keys[j % WIDTH] = keys[(j - 1) % WIDTH];
                     j -= 1;
                 }
-                hits[j] = e;
+                keys[j % WIDTH] = key;
                 k += 1;
             }
-            // Farthest first, so the nearest is on top.
-            for &h in &hits[..k] {
-                stack.push(h);
-            }
-            loop {
-                let Some((t, e)) = stack.pop() else {
-                    break 'traverse;
-                };
-                if t > t_best {
-                    continue;
+            let mut next = if k > 0 {
+                for &key in &keys[..(k - 1) % WIDTH] {
+                    stack.push(key);
                 }
-                let (first, count) = match wide::decode(e) {
+                keys[(k - 1) % WIDTH] as u32
+            } else {
+                match stack.pop_nearer(t_best) {
+                    Some(child) => child,
+                    None => break 'traverse,
+                }
+            };
+            loop {
+                let (first, count) = match wide::decode(next) {
                     Ok(child) => {
                         node = child;
                         continue 'traverse;
@@ -759,6 +783,10 @@ impl Accel {
                         best = Some((slot, b1, b2));
                     }
                 }
+                next = match stack.pop_nearer(t_best) {
+                    Some(child) => child,
+                    None => break 'traverse,
+                };
             }
         }
         best.map(|(slot, b1, b2)| Hit {
@@ -786,13 +814,13 @@ impl Accel {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 self.prefetch(n, i);
-                stack.push((0.0, n.child(i)));
+                stack.push(n.child(i) as u64);
             }
             loop {
-                let Some((_, e)) = stack.pop() else {
+                let Some(e) = stack.pop() else {
                     break 'traverse;
                 };
-                let (first, count) = match wide::decode(e) {
+                let (first, count) = match wide::decode(e as u32) {
                     Ok(child) => {
                         node = child;
                         continue 'traverse;
@@ -864,5 +892,33 @@ impl Accel {
     ) -> bool {
         let prim = self.tris[slot].prim();
         !self.needs_filter(prim) || filter(Hit { t, prim, b1, b2 })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{STACK, Stack};
+
+    /// Past its on-stack capacity the traversal stack spills to the heap and
+    /// still pops last in, first out; `pop_nearer` skips entries whose
+    /// distance (upper half) is beyond its bound.
+    #[test]
+    fn stack_spills_and_pops_in_order() {
+        let mut stack = Stack::new();
+        let n = STACK as u64 + 40;
+        for i in 0..n {
+            stack.push(((i as f32).to_bits() as u64) << 32 | i);
+        }
+        for i in (0..n).rev() {
+            assert_eq!(stack.pop(), Some(((i as f32).to_bits() as u64) << 32 | i));
+        }
+        assert_eq!(stack.pop(), None);
+        for i in 0..n {
+            stack.push(((i as f32).to_bits() as u64) << 32 | i);
+        }
+        // Entries 0..=10 are at distance ≤ 10: the nearest on top is 10.
+        assert_eq!(stack.pop_nearer(10.0), Some(10));
+        assert_eq!(stack.pop_nearer(0.5), Some(0));
+        assert_eq!(stack.pop_nearer(0.5), None);
     }
 }

@@ -99,6 +99,9 @@ pub(crate) struct Node8 {
     pub q: [[u8; WIDTH]; 6],
 }
 
+// `test_avx2` loads `p` and `e` as the node's first 16 bytes.
+const _: () = assert!(std::mem::offset_of!(Node8, p) == 0 && std::mem::offset_of!(Node8, e) == 12);
+
 impl Node8 {
     /// Child `i`'s reference in the stack format of [`decode`].
     #[inline(always)]
@@ -247,13 +250,14 @@ impl Isa {
 /// Per-ray constants of the node test.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct NodeRay {
-    /// Clamped reciprocal direction (finite, non-zero).
-    pub inv_dir: [f32; 3],
+    /// Clamped reciprocal direction (finite, non-zero). This and the next
+    /// two have a fourth lane (0), to be loaded as vectors.
+    pub inv_dir: [f32; 4],
     /// The origin.
-    pub origin: [f32; 3],
+    pub origin: [f32; 4],
     /// Per axis, the bound `S` on the rounding error of a slab distance (see
     /// `PreparedRay`): near distances are lowered by it, far ones raised.
-    pub slack: [f32; 3],
+    pub slack: [f32; 4],
     /// Row of `Node8::q` holding the near / far plane of each axis.
     pub near: [usize; 3],
     pub far: [usize; 3],
@@ -325,19 +329,44 @@ pub(crate) unsafe fn test_avx2(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [
             _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
         }
     }
-    let (scale, offset) = frame(node, r);
-    // SAFETY: AVX2 + FMA are available (the caller's contract).
+    // SAFETY: AVX2 + FMA are available (the caller's contract); the node is
+    // 32-byte aligned and its first 16 bytes are `p` and `e`.
     unsafe {
+        // The node's frame in one vector per quantity, as `frame` computes
+        // it lane by lane (the same roundings): lanes 0..2 are x, y, z.
+        let head = _mm_load_si128(node as *const Node8 as *const __m128i);
+        let inv = _mm_loadu_ps(r.inv_dir.as_ptr());
+        let offset = _mm_mul_ps(
+            _mm_sub_ps(_mm_castsi128_ps(head), _mm_loadu_ps(r.origin.as_ptr())),
+            inv,
+        );
+        // Bytes 12..14 (e) to the low byte of lanes 0..2, shifted into the
+        // exponent field: 2^(e − 127) per axis.
+        let e = _mm_shuffle_epi8(
+            head,
+            _mm_setr_epi8(
+                12, -1, -1, -1, 13, -1, -1, -1, 14, -1, -1, -1, -1, -1, -1, -1,
+            ),
+        );
+        let scale =
+            _mm256_castps128_ps256(_mm_mul_ps(_mm_castsi128_ps(_mm_slli_epi32::<23>(e)), inv));
+        let slack = _mm_loadu_ps(r.slack.as_ptr());
+        let lo = _mm256_castps128_ps256(_mm_sub_ps(offset, slack));
+        let hi = _mm256_castps128_ps256(_mm_add_ps(offset, slack));
         let mut tmin = _mm256_setzero_ps();
         let mut tmax = _mm256_set1_ps(t_max);
         for a in 0..3 {
+            let lane = _mm256_set1_epi32(a as i32);
             let near = load_q(&node.q[r.near[a]]);
             let far = load_q(&node.q[r.far[a]]);
-            let s = _mm256_set1_ps(scale[a]);
-            let tn = _mm256_fmadd_ps(near, s, _mm256_set1_ps(offset[a] - r.slack[a]));
-            let tf = _mm256_fmadd_ps(far, s, _mm256_set1_ps(offset[a] + r.slack[a]));
-            tmin = _mm256_max_ps(tmin, tn);
-            tmax = _mm256_min_ps(tmax, tf);
+            let s = _mm256_permutevar8x32_ps(scale, lane);
+            let tn = _mm256_fmadd_ps(near, s, _mm256_permutevar8x32_ps(lo, lane));
+            let tf = _mm256_fmadd_ps(far, s, _mm256_permutevar8x32_ps(hi, lane));
+            // `max(tn, tmin)`: for equal zeros `maxps` returns its second
+            // operand, so the entry distance is never −0 (its bits order
+            // the traversal stack as an unsigned integer).
+            tmin = _mm256_max_ps(tn, tmin);
+            tmax = _mm256_min_ps(tf, tmax);
         }
         let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax);
         let mask = _mm256_movemask_ps(hit) as u32 & node.valid as u32;
