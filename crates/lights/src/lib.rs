@@ -159,6 +159,10 @@ pub struct LightSampler {
     power: Vec<f64>,
     /// Per light: unit geometric normal of a triangle light (ZERO otherwise).
     normal: Vec<Vec3>,
+    /// Per light: area of a triangle light (`TriangleMesh::area`), kept:
+    /// area sampling's density needs it per sample, and recomputing it was
+    /// 2.5 % of the instructions of an MIS render of the small-light box.
+    area: Vec<f32>,
     /// Per light: area density p_obj · p_tri / A of power selection + area
     /// sampling (0 for non-triangles).
     pdf_area: Vec<f32>,
@@ -291,7 +295,8 @@ impl LightSampler {
             if m.emission == Vec3::ZERO {
                 continue;
             }
-            let phi = triangle_power(mesh.area(prim as u32), m.emission);
+            let area = mesh.area(prim as u32);
+            let phi = triangle_power(area, m.emission);
             if phi <= 0.0 {
                 continue;
             }
@@ -300,6 +305,7 @@ impl LightSampler {
             s.lights.push(Light::Triangle { prim: prim as u32 });
             s.power.push(phi);
             s.normal.push(mesh.point_on(prim as u32, Vec3::X).2);
+            s.area.push(area);
             keys.push((object as u64, phi));
         }
         s.power_sel = PowerSelector::build(&keys);
@@ -320,18 +326,15 @@ impl LightSampler {
                 .iter()
                 .enumerate()
                 .map(|(i, &Light::Triangle { prim })| {
-                    Some((
-                        mesh.vertices(prim),
-                        (s.power[i] / mesh.area(prim) as f64) as f32,
-                    ))
+                    Some((mesh.vertices(prim), (s.power[i] / s.area[i] as f64) as f32))
                 })
                 .collect(),
         );
         s.pdf_area = vec![0.0; s.lights.len()];
-        for (i, &Light::Triangle { prim }) in s.lights.iter().enumerate() {
+        for i in 0..s.lights.len() {
             let pmf = s.power_sel.pmf(i as u32);
             if pmf > 0.0 {
-                let pdf = pmf / mesh.area(prim) as f64;
+                let pdf = pmf / s.area[i] as f64;
                 s.pdf_area[i] = if pdf.is_finite() { pdf as f32 } else { 0.0 };
                 s.num_emissive_triangles += 1;
             }
@@ -695,7 +698,7 @@ impl LightSampler {
             // selection p_A is the seed's stored p_obj · p_tri / A.
             let pdf_area = match opts.selection {
                 LightSelection::Power => self.pdf_area[light as usize],
-                LightSelection::Bvh => pmf / mesh.area(prim),
+                LightSelection::Bvh => pmf / self.area[light as usize],
             };
             pdf_area * dist_sq / abs_cos_y
         };
@@ -765,7 +768,7 @@ impl LightSampler {
             let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
             let pdf_area = match opts.selection {
                 LightSelection::Power => self.pdf_area[light as usize],
-                LightSelection::Bvh => pmf / mesh.area(prim),
+                LightSelection::Bvh => pmf / self.area[light as usize],
             };
             pdf_area * dist_sq / abs_cos_y
         };
