@@ -738,7 +738,9 @@ impl Accel {
         'traverse: loop {
             let n = &nodes[node];
             let (mut mask, tmin) = Self::node_test::<ISA>(n, &r.node, t_best);
-            // The hit children's keys, farthest first.
+            // The hit children's keys, farthest first (equal distances in
+            // the order of their references). `% WIDTH` never wraps (at
+            // most eight children): it only lets the bounds checks go.
             let mut keys = [0u64; WIDTH];
             let mut k = 0usize;
             while mask != 0 {
