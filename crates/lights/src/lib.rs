@@ -657,25 +657,23 @@ impl LightSampler {
         }
         let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
         let spherical = Self::use_spherical(opts, omega);
-        let (bary, dir_pdf) = if spherical {
+        let bary = if spherical {
             let u = if sp.cos_warp && sp.ns != Vec3::ZERO {
                 sample_bilinear(u_pt, cosine_warp_weights(v, sp.p, sp.ns))
             } else {
                 u_pt
             };
-            let (bary, _) = sample_spherical_triangle(v, sp.p, u)?;
-            (bary, 0.0)
+            sample_spherical_triangle(v, sp.p, u)?.0
         } else {
             // The seed's parallelogram method for the seed's options (the
             // baseline); otherwise Heitz's map, which keeps the Sobol
             // pair's strata (direct lighting of the small-light box at
             // 64 spp: relMSE −34 %).
-            let bary = if opts == LightOptions::SEED {
+            if opts == LightOptions::SEED {
                 sample_triangle(v[0], v[1], v[2], u_pt).1
             } else {
                 sample_triangle_low_distortion(u_pt)
-            };
-            (bary, 0.0)
+            }
         };
         let (p, p_error) = mesh.point_and_error(prim, bary);
         let d = p - sp.p;
@@ -685,7 +683,6 @@ impl LightSampler {
         }
         let dist = dist_sq.sqrt();
         let wi = d / dist;
-        let _ = dir_pdf;
         let pdf = if spherical {
             // The density from the final direction, by the same function as
             // `pdf_triangle_hit`: MIS needs both strategies to use one
