@@ -264,7 +264,9 @@ pub struct Accel {
     /// [`Accel::set_filter_mask`]). Empty when no triangle needs a filter.
     filter_bits: Vec<u64>,
     /// Prefetch children (see [`Accel::prefetch`]): only when the nodes and
-    /// leaf triangles exceed [`PREFETCH_MIN_BYTES`].
+    /// leaf triangles exceed [`PREFETCH_MIN_BYTES`]. Read on x86-64 only
+    /// (stable Rust has no prefetch intrinsic elsewhere).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     prefetch: bool,
     isa: Isa,
     build_time: Duration,

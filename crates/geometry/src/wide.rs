@@ -113,7 +113,8 @@ impl Node8 {
     }
 
     /// Inner child `i`: the first slot and the number of the triangles of
-    /// its own leaves.
+    /// its own leaves (for the prefetch, x86-64 only).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     #[inline(always)]
     pub(crate) fn child_tris(&self, i: usize) -> (usize, usize) {
         (
