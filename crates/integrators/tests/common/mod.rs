@@ -422,14 +422,12 @@ pub fn square_light_floor(a: f32, h: f32, l: f32, rho: f32, yfov: f32) -> (Scene
     (scene, rho as f64 * l as f64 * f)
 }
 
-/// A closed diffuse box of albedo ρ whose walls emit L_e, seen from inside:
-/// radiance L_e/(1 − ρ) everywhere at unbounded depth, L_e·(1 − ρ^D)/(1 − ρ)
-/// at depth D.
-/// Slack on the image mean of [`furnace_box`] for estimator `kind`, whose
-/// exact value is `expected`. NEE there: a receiver near an edge sees the
-/// adjacent wall at grazing angles, where the light sample's weight has
-/// unbounded variance, so the mean of a finite render is skewed low and its
-/// standard error understated. Measured over 64 renders (32², 16 spp):
+/// Slack (absolute, added to the z·standard-error bound) on the image mean
+/// of [`furnace_box`] for estimator `kind`, whose exact value is `expected`:
+/// 1e-4, rounding only, except for NEE. NEE there: a receiver near an edge
+/// sees the adjacent wall at grazing angles, where the light sample's weight
+/// has unbounded variance, so the mean of a finite render is skewed low and
+/// its standard error understated. Measured over 64 renders (32², 16 spp):
 /// median 0.6 % low, one render 38 % high, mean within one standard error of
 /// the runs (MIS: ±0.03 %). So 2 % for NEE; the furnace spheres check NEE
 /// tightly.
@@ -441,6 +439,9 @@ pub fn furnace_box_slack(kind: IntegratorKind, expected: f64) -> f64 {
     }
 }
 
+/// A closed diffuse box of albedo ρ whose walls emit L_e, seen from inside:
+/// radiance L_e/(1 − ρ) everywhere at unbounded depth, L_e·(1 − ρ^D)/(1 − ρ)
+/// at depth D.
 pub fn furnace_box(albedo: f32, le: f32) -> Scene {
     let mut mesh = TriangleMesh::new();
     cuboid(
