@@ -86,16 +86,11 @@ fn furnace_radiance_is_le_over_one_minus_albedo() {
                     ..settings(kind, 32, UNBOUNDED_DEPTH, 11)
                 };
                 let img = render_spp(scene, s, 16);
-                let slack = if *name == "box" {
-                    furnace_box_slack(kind, expected)
-                } else {
-                    1e-4
-                };
                 check(
                     &format!("furnace {name} {kind} rr_depth {rr_depth}"),
                     &img,
                     expected,
-                    slack,
+                    1e-4,
                 );
             }
         }

@@ -137,15 +137,14 @@ fn furnace_with_both_samplers() {
                 13,
             );
             let expected = le as f64 / (1.0 - rho as f64);
-            let slack = furnace_box_slack(kind, expected);
-            check(&format!("furnace {sampler} {kind}"), &img, expected, slack);
+            check(&format!("furnace {sampler} {kind}"), &img, expected, 1e-4);
             let img = render_spp(&scene, with(sampler, settings(kind, 32, 4, 12)), 13);
             let expected = le as f64 * (1.0 - (rho as f64).powi(4)) / (1.0 - rho as f64);
             check(
                 &format!("furnace D=4 {sampler} {kind}"),
                 &img,
                 expected,
-                furnace_box_slack(kind, expected),
+                1e-4,
             );
         }
     }

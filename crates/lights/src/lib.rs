@@ -32,7 +32,7 @@ use lumis_sampling::projected_triangle::{
     CosineSectors, cosine_in_triangle_pdf, sample_cosine_in_triangle, triangle_above_plane,
 };
 use lumis_sampling::spherical_triangle::{
-    bilinear_pdf, cosine_warp_weights, invert_spherical_triangle_sample, sample_bilinear,
+    bilinear_pdf, cosine_warp_weights, in_f64, invert_spherical_triangle_sample, sample_bilinear,
     sample_spherical_triangle, triangle_solid_angle,
 };
 use lumis_sampling::triangle::{sample_triangle, sample_triangle_low_distortion};
@@ -183,8 +183,22 @@ pub const MIN_SPHERICAL_SOLID_ANGLE: f32 = 3e-4;
 /// (pbrt-v4: 6.22).
 pub const MAX_SPHERICAL_SOLID_ANGLE: f32 = 6.22;
 /// Points closer to a triangle's plane than this fraction of its longest
-/// edge sample it by area (see `solid_angle_for_sampling`).
+/// edge sample its spherical triangle in f64
+/// (`lumis_sampling::spherical_triangle::in_f64`), down to
+/// [`MIN_PLANE_DISTANCE_F64`]: seen from there it is a sliver the f32
+/// construction cannot follow (at 1e-5 of an edge its samples are far off
+/// their density), and area sampling, the fallback before, has unbounded
+/// variance there.
 pub const MIN_PLANE_DISTANCE: f32 = 1e-2;
+/// Points closer to a triangle's plane than this fraction of its longest
+/// edge sample it by area. There the light point's f32 rounding (about 1e-7
+/// of the coordinates) is no longer small against the distance from a
+/// receiver beside the triangle's edge to the points it sees most of the
+/// triangle through, so the directions drawn stop following their density
+/// (measured: solid angle 4 % high at 3.5e-7 of an edge beside the edge of
+/// a lamp, exact at 1.1e-6; `lumis-lights` tests `cosine.rs`); and the light
+/// there is at most a grazing cos θ_y = h/d of it.
+pub const MIN_PLANE_DISTANCE_F64: f32 = 1e-6;
 /// Smallest form factor F = Φ/π (the fraction of cosine-weighted
 /// directions that reach the triangle) at which a triangle wholly above a
 /// receiver is sampled by the receiver's cosine instead of as a spherical
@@ -243,18 +257,57 @@ pub(crate) fn facing_normal(v: [Vec3; 3], p: Vec3, n: Vec3) -> Vec3 {
     if n.dot(to_centroid) >= 0.0 { n } else { -n }
 }
 
-/// Whether `p` is within [`MIN_PLANE_DISTANCE`] × the longest edge of the
-/// plane of triangle `v` (unit normal `n`), where its spherical triangle
-/// degenerates towards a lune: neither spherical nor cosine sampling is used
-/// there (a NaN distance counts as near).
+/// Where `p` lies from the plane of triangle `v` (unit normal `n`), in
+/// units of the triangle's longest edge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PlaneDistance {
+    /// At least [`MIN_PLANE_DISTANCE`].
+    Far,
+    /// Below [`MIN_PLANE_DISTANCE`], where the spherical triangle becomes a
+    /// sliver the f32 construction cannot follow, but at least
+    /// [`MIN_PLANE_DISTANCE_F64`].
+    Near,
+    /// Below [`MIN_PLANE_DISTANCE_F64`] (or NaN).
+    On,
+}
+
+/// [`PlaneDistance`] of `p` from triangle `v`.
 #[inline]
-fn near_plane(v: [Vec3; 3], n: Vec3, p: Vec3) -> bool {
+fn plane_distance(v: [Vec3; 3], n: Vec3, p: Vec3) -> PlaneDistance {
     let edge = (v[1] - v[0])
         .length_squared()
         .max((v[2] - v[1]).length_squared())
         .max((v[0] - v[2]).length_squared());
     let h = n.dot(p - v[0]);
-    !(h * h >= MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge)
+    let h2 = h * h;
+    if h2 >= MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge {
+        PlaneDistance::Far
+    } else if h2 >= MIN_PLANE_DISTANCE_F64 * MIN_PLANE_DISTANCE_F64 * edge {
+        PlaneDistance::Near
+    } else {
+        PlaneDistance::On
+    }
+}
+
+/// How a triangle light's point is sampled from a receiver when it is not
+/// cosine-sampled: a function of the receiver and the triangle only, so
+/// that a light sample and the density of a BSDF ray that hits the light
+/// take the same branch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum PointSampling {
+    /// Uniform by area.
+    Area,
+    /// Uniform over the spherical triangle of solid angle `omega`
+    /// (cosine-warped for non-delta receivers), in f32.
+    Spherical { omega: f32 },
+    /// The same in f64 (`lumis_sampling::spherical_triangle::in_f64`), for
+    /// a receiver near the triangle's plane ([`PlaneDistance::Near`]). Area
+    /// sampling there has unbounded variance: a receiver at height h beside
+    /// the triangle weighs its samples by cos θ_x cos θ_y / d², up to ~1/h²
+    /// (measured: the furnace box's NEE mean, whose walls see each other
+    /// edge-on near every corner, was 0.6 % low in the median render and
+    /// 38 % high in one of 64).
+    SphericalF64 { omega: f64 },
 }
 
 /// Cosine directions tried per light sample before giving up (no sample).
@@ -459,6 +512,25 @@ impl LightSampler {
         warp_pdf / omega
     }
 
+    /// [`LightSampler::spherical_pdf`] of [`PointSampling::SphericalF64`]:
+    /// the direction from `sp.p` to `p_light`, its inverse and Ω in f64
+    /// (the bilinear warp in f32, as sampled).
+    #[inline]
+    fn spherical_pdf_f64(v: [Vec3; 3], sp: &ShadingPoint, p_light: Vec3, omega: f64) -> f32 {
+        let warp_pdf = if sp.cos_warp && sp.ns != Vec3::ZERO {
+            let w = (p_light.as_dvec3() - sp.p.as_dvec3()).normalize_or_zero();
+            let u =
+                in_f64::invert_spherical_triangle_sample(v.map(Vec3::as_dvec3), sp.p.as_dvec3(), w);
+            f64::from(bilinear_pdf(
+                u.as_vec2(),
+                cosine_warp_weights(v, sp.p, sp.ns),
+            ))
+        } else {
+            1.0
+        };
+        (warp_pdf / omega) as f32
+    }
+
     /// Under solid-angle sampling, whether triangle `v` is sampled by the
     /// receiver's cosine (`lumis_sampling::projected_triangle`): a
     /// non-delta receiver with a normal, and a form factor of at least
@@ -542,7 +614,7 @@ impl LightSampler {
         // where a wall point sees its neighbours' planes pass a hair away;
         // and a receiver on the lamp itself would see Φ = π from inside the
         // triangle, and spend every try grazing it).
-        if near_plane(v, n, sp.p) {
+        if plane_distance(v, n, sp.p) != PlaneDistance::Far {
             return None;
         }
         let sectors = memo.sectors(light, sp.p, sp.ns, true, || {
@@ -603,31 +675,39 @@ impl LightSampler {
         })
     }
 
-    /// Whether a triangle of solid angle `omega` is sampled as a spherical triangle.
+    /// How triangle `v` (unit normal `n`) is point-sampled from `p` (see
+    /// [`PointSampling`]): by area under area sampling, for triangles of
+    /// angular size below [`MIN_SPHERICAL_ANGULAR_SIZE`], for `p` on the
+    /// triangle's plane, and for solid angles outside
+    /// [`MIN_SPHERICAL_SOLID_ANGLE`]..=[`MAX_SPHERICAL_SOLID_ANGLE`] (the
+    /// lower bound in f32 only: near the plane a large triangle is a thin
+    /// sliver, not a small one).
     #[inline]
-    fn use_spherical(opts: LightOptions, omega: f32) -> bool {
-        opts.sampling == LightSampling::SolidAngle
-            && (MIN_SPHERICAL_SOLID_ANGLE..=MAX_SPHERICAL_SOLID_ANGLE).contains(&omega)
-    }
-
-    /// Solid angle of triangle `v` from `p` for the spherical-sampling
-    /// decision, or 0 (= area sampling) when `p` is within
-    /// [`MIN_PLANE_DISTANCE`] × the longest edge of the triangle's plane:
-    /// there the spherical triangle degenerates towards a lune and the f32
-    /// construction no longer follows its density (measured: an 11% bias of
-    /// MIS on a receiver 1e-5 below a lamp).
-    #[inline]
-    fn solid_angle_for_sampling(opts: LightOptions, v: [Vec3; 3], n: Vec3, p: Vec3) -> f32 {
-        if opts.sampling != LightSampling::SolidAngle {
-            return 0.0;
+    fn point_sampling(opts: LightOptions, v: [Vec3; 3], n: Vec3, p: Vec3) -> PointSampling {
+        if opts.sampling != LightSampling::SolidAngle
+            || angular_size(v, p) < MIN_SPHERICAL_ANGULAR_SIZE
+        {
+            return PointSampling::Area;
         }
-        if angular_size(v, p) < MIN_SPHERICAL_ANGULAR_SIZE {
-            return 0.0;
+        match plane_distance(v, n, p) {
+            PlaneDistance::Far => {
+                let omega = triangle_solid_angle(v, p);
+                if (MIN_SPHERICAL_SOLID_ANGLE..=MAX_SPHERICAL_SOLID_ANGLE).contains(&omega) {
+                    PointSampling::Spherical { omega }
+                } else {
+                    PointSampling::Area
+                }
+            }
+            PlaneDistance::Near => {
+                let omega = in_f64::triangle_solid_angle(v.map(Vec3::as_dvec3), p.as_dvec3());
+                if omega > 0.0 && omega <= f64::from(MAX_SPHERICAL_SOLID_ANGLE) {
+                    PointSampling::SphericalF64 { omega }
+                } else {
+                    PointSampling::Area
+                }
+            }
+            PlaneDistance::On => PointSampling::Area,
         }
-        if near_plane(v, n, p) {
-            return 0.0;
-        }
-        triangle_solid_angle(v, p)
     }
 
     /// Point sampling on triangle light `light` = `prim`, selected with
@@ -655,24 +735,32 @@ impl LightSampler {
         if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, memo) {
             return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, sectors, u_pt);
         }
-        let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
-        let spherical = Self::use_spherical(opts, omega);
-        let bary = if spherical {
-            let u = if sp.cos_warp && sp.ns != Vec3::ZERO {
+        let sampling = Self::point_sampling(opts, v, n, sp.p);
+        let warped = || {
+            if sp.cos_warp && sp.ns != Vec3::ZERO {
                 sample_bilinear(u_pt, cosine_warp_weights(v, sp.p, sp.ns))
             } else {
                 u_pt
-            };
-            sample_spherical_triangle(v, sp.p, u)?.0
-        } else {
-            // The seed's parallelogram method for the seed's options (the
-            // baseline); otherwise Heitz's map, which keeps the Sobol
-            // pair's strata (direct lighting of the small-light box at
-            // 64 spp: relMSE −34 %).
-            if opts == LightOptions::SEED {
-                sample_triangle(v[0], v[1], v[2], u_pt).1
-            } else {
-                sample_triangle_low_distortion(u_pt)
+            }
+        };
+        let bary = match sampling {
+            PointSampling::Spherical { .. } => sample_spherical_triangle(v, sp.p, warped())?.0,
+            PointSampling::SphericalF64 { .. } => {
+                let u = warped().as_dvec2();
+                let (b, _) =
+                    in_f64::sample_spherical_triangle(v.map(Vec3::as_dvec3), sp.p.as_dvec3(), u)?;
+                b.as_vec3()
+            }
+            PointSampling::Area => {
+                // The seed's parallelogram method for the seed's options (the
+                // baseline); otherwise Heitz's map, which keeps the Sobol
+                // pair's strata (direct lighting of the small-light box at
+                // 64 spp: relMSE −34 %).
+                if opts == LightOptions::SEED {
+                    sample_triangle(v[0], v[1], v[2], u_pt).1
+                } else {
+                    sample_triangle_low_distortion(u_pt)
+                }
             }
         };
         let (p, p_error) = mesh.point_and_error(prim, bary);
@@ -683,21 +771,23 @@ impl LightSampler {
         }
         let dist = dist_sq.sqrt();
         let wi = d / dist;
-        let pdf = if spherical {
-            // The density from the final direction, by the same function as
-            // `pdf_triangle_hit`: MIS needs both strategies to use one
-            // density, and the f32 construction's own 1/Ω (from the vertex
-            // angles) drifts from it for small Ω.
-            pmf * Self::spherical_pdf(v, sp, wi, omega)
-        } else {
-            let abs_cos_y = wi.dot(n).abs(); // two-sided emitter
-            // p_ω = p_A · d² / |cos θ_y| (dω = |cos θ_y| dA / d²); with power
-            // selection p_A is the seed's stored p_obj · p_tri / A.
-            let pdf_area = match opts.selection {
-                LightSelection::Power => self.pdf_area[light as usize],
-                LightSelection::Bvh => pmf / self.area[light as usize],
-            };
-            pdf_area * dist_sq / abs_cos_y
+        // The density from the final direction, by the same function as
+        // `pdf_triangle_hit`: MIS needs both strategies to use one density,
+        // and the f32 construction's own 1/Ω (from the vertex angles) drifts
+        // from it for small Ω.
+        let pdf = match sampling {
+            PointSampling::Spherical { omega } => pmf * Self::spherical_pdf(v, sp, wi, omega),
+            PointSampling::SphericalF64 { omega } => pmf * Self::spherical_pdf_f64(v, sp, p, omega),
+            PointSampling::Area => {
+                let abs_cos_y = wi.dot(n).abs(); // two-sided emitter
+                // p_ω = p_A · d² / |cos θ_y| (dω = |cos θ_y| dA / d²); with power
+                // selection p_A is the seed's stored p_obj · p_tri / A.
+                let pdf_area = match opts.selection {
+                    LightSelection::Power => self.pdf_area[light as usize],
+                    LightSelection::Bvh => pmf / self.area[light as usize],
+                };
+                pdf_area * dist_sq / abs_cos_y
+            }
         };
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
@@ -758,16 +848,21 @@ impl LightSampler {
             let pdf = pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
             return if pdf.is_nan() { 0.0 } else { pdf };
         }
-        let omega = Self::solid_angle_for_sampling(opts, v, self.normal[light as usize], sp.p);
-        let pdf = if Self::use_spherical(opts, omega) {
-            pmf * Self::spherical_pdf(v, sp, d / dist_sq.sqrt(), omega)
-        } else {
-            let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
-            let pdf_area = match opts.selection {
-                LightSelection::Power => self.pdf_area[light as usize],
-                LightSelection::Bvh => pmf / self.area[light as usize],
-            };
-            pdf_area * dist_sq / abs_cos_y
+        let pdf = match Self::point_sampling(opts, v, n, sp.p) {
+            PointSampling::Spherical { omega } => {
+                pmf * Self::spherical_pdf(v, sp, d / dist_sq.sqrt(), omega)
+            }
+            PointSampling::SphericalF64 { omega } => {
+                pmf * Self::spherical_pdf_f64(v, sp, p_hit, omega)
+            }
+            PointSampling::Area => {
+                let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
+                let pdf_area = match opts.selection {
+                    LightSelection::Power => self.pdf_area[light as usize],
+                    LightSelection::Bvh => pmf / self.area[light as usize],
+                };
+                pdf_area * dist_sq / abs_cos_y
+            }
         };
         if pdf.is_nan() { 0.0 } else { pdf }
     }

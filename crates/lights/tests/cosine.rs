@@ -7,7 +7,8 @@
 //! a tilted receiver whose plane it crosses and from a vertical one (where
 //! the part above the receiver's plane is sampled,
 //! `MIN_CLIPPED_COSINE_FORM_FACTOR`); and the sample's reported pdf equals
-//! the hit pdf.
+//! the hit pdf. Then receivers near the lamp's plane, where it is sampled
+//! as a spherical triangle in f64: unbiased, and with bounded variance.
 
 use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
@@ -265,5 +266,134 @@ fn print_pmf_vs_phi() {
             "x {x}: pmf {pm:?} phi share {:?} rel var {rv:.3}",
             phis.iter().map(|p| p / tot).collect::<Vec<_>>()
         );
+    }
+}
+
+/// Receivers beside a lamp (half-size 1 at height 0.6, edge 2√2) and within
+/// `MIN_PLANE_DISTANCE` of its plane, from 3.5e-3 to 1.1e-6 of an edge (just
+/// above `MIN_PLANE_DISTANCE_F64`): a ceiling just below it facing up, a
+/// wall beside it facing it (its normal in the lamp's plane), and a
+/// receiver just above it facing its back. Each sees the lamp as a sliver
+/// along its horizon, sampled as a spherical triangle in f64 (before: by
+/// area).
+fn near_plane_receivers() -> Vec<(Vec3, Vec3)> {
+    let mut r = Vec::new();
+    for dy in [1e-2f32, 1e-3, 1e-5, 3e-6] {
+        r.push((Vec3::new(1.5, 0.6 - dy, 0.3), Vec3::Y));
+        r.push((Vec3::new(1.5, 0.6 - dy, 0.3), -Vec3::X));
+        r.push((Vec3::new(-1.3, 0.6 + dy, -0.2), -Vec3::Y));
+        // Beside the lamp's edge x = 1, as far from it as from its plane:
+        // a corner where a wall meets an emitting one.
+        r.push((Vec3::new(1.0 + dy, 0.6 - dy, 0.3), -Vec3::X));
+        r.push((Vec3::new(1.0 + dy, 0.6 - dy, 0.3), Vec3::Y));
+    }
+    r
+}
+
+/// Near the lamp's plane the light sample is unbiased, E[g/p] = ∫ g dω for
+/// g = 1 and g = ω·a (exact, z-tests with Šidák correction), its pdf is
+/// the hit pdf, and its irradiance estimate g = ω·n_s has a relative
+/// standard deviation below 2.5 (measured: 0.6 to 1.9). Area sampling,
+/// used there before, weighs a sample by cos θ_x cos θ_y / d², up to ~1/h²:
+/// measured with it, 1.7 to 3.6 away from the lamp's edge and 76 to 295
+/// beside it, where at 1e-5 of the plane the mean of 100 000 samples was
+/// 600 standard errors low (its heavy tail not sampled at all).
+#[test]
+fn near_plane_light_samples_are_unbiased_and_tame() {
+    let (mesh, materials) = lamp(1.0, 0.6);
+    let ls = LightSampler::build(&mesh, &materials);
+    let tris: Vec<[Vec3; 3]> = (0..2).map(|i| mesh.vertices(i)).collect();
+    let rs = near_plane_receivers();
+    // Power selection (½ per triangle): the point sampling is under test.
+    // The light BVH gives the far triangle, whose light reaches these
+    // receivers at grazing angles only, a pmf down to 4e-6, so that g = 1
+    // would be heavy-tailed through the selection.
+    let opts = LightOptions {
+        selection: lumis_lights::LightSelection::Power,
+        ..LightOptions::default()
+    };
+    let tests = rs.len() * 4;
+    let z_crit = {
+        let a = 1.0 - (1.0 - ALPHA).powf(1.0 / tests as f64);
+        statrs::distribution::ContinuousCDF::inverse_cdf(
+            &statrs::distribution::Normal::new(0.0, 1.0).unwrap(),
+            1.0 - a / 2.0,
+        )
+    };
+    let mut rng = lumis_sampling::rng::Pcg32::new(123, 4);
+    {
+        for (k, &(p, ns)) in rs.iter().enumerate() {
+            let sp = shading_point(p, ns);
+            let omega: f64 = tris.iter().map(|&t| solid_angle(t, p)).sum();
+            let mut vec_irr = [0.0f64; 3];
+            for &t in &tris {
+                let s = vector_irradiance(t, p);
+                // ∫ ω dω points towards the triangle.
+                let c = (t[0] + t[1] + t[2]) / 3.0 - p;
+                let sign = if s[0] * c.x as f64 + s[1] * c.y as f64 + s[2] * c.z as f64 >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                for j in 0..3 {
+                    vec_irr[j] += sign * s[j];
+                }
+            }
+            let n = 100_000;
+            let mut sums = [0.0f64; 5];
+            let mut sq = [0.0f64; 5];
+            let mut worst = 0.0f32;
+            for _ in 0..n {
+                let Some(s) = ls.sample(
+                    opts,
+                    &mesh,
+                    &sp,
+                    rng.next_2d(),
+                    rng.next_2d(),
+                    &mut LightMemo::new(),
+                ) else {
+                    continue;
+                };
+                let h = ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p, &mut LightMemo::new());
+                worst = worst.max((h - s.pdf).abs() / s.pdf);
+                let w = s.wi;
+                let g = [
+                    1.0,
+                    w.x as f64,
+                    w.y as f64,
+                    w.z as f64,
+                    w.dot(ns).max(0.0) as f64,
+                ];
+                for j in 0..5 {
+                    let x = g[j] / s.pdf as f64;
+                    sums[j] += x;
+                    sq[j] += x * x;
+                }
+            }
+            assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");
+            let exact = [omega, vec_irr[0], vec_irr[1], vec_irr[2]];
+            for j in 0..4 {
+                let mean = sums[j] / n as f64;
+                let var = (sq[j] / n as f64 - mean * mean).max(0.0);
+                let se = (var / n as f64)
+                    .sqrt()
+                    .max(1e-6 * exact[j].abs())
+                    .max(1e-12);
+                let z = (mean - exact[j]) / se;
+                println!(
+                    "receiver {k}, g{j}: {mean:.6e} vs {:.6e} (z = {z:.2})",
+                    exact[j]
+                );
+                assert!(
+                    z.abs() < z_crit,
+                    "receiver {k}, g{j}: {mean} vs {} (z = {z})",
+                    exact[j]
+                );
+            }
+            let mean = sums[4] / n as f64;
+            let rel_sd = ((sq[4] / n as f64 - mean * mean).max(0.0)).sqrt() / mean;
+            println!("receiver {k} ({p}, n {ns}): irradiance relative sd {rel_sd:.3}");
+            assert!(rel_sd < 2.5, "receiver {k}: relative sd {rel_sd}");
+        }
     }
 }

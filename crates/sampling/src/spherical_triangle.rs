@@ -12,186 +12,297 @@
 //! - Composed (warp first, then the spherical map), p(ω) =
 //!   bilinear_pdf(u) / Ω with u = [`invert_spherical_triangle_sample`](ω):
 //!   the spherical map has constant Jacobian Ω from the square.
+//!
+//! The spherical routines exist in f32 (here) and in f64 ([`in_f64`], for
+//! receivers near the triangle's plane, where f32 loses the sliver the
+//! triangle becomes); the bilinear warp is f32 only.
+//!
+//! ```
+//! use glam::Vec3;
+//! use lumis_sampling::spherical_triangle::angle_between;
+//! assert!((angle_between(Vec3::X, Vec3::Y) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+//! assert!((angle_between(Vec3::X, -Vec3::X) - std::f32::consts::PI).abs() < 1e-6);
+//! ```
 
 use glam::{Vec2, Vec3};
 
 /// Largest f32 below 1.
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
-/// Angle between two unit vectors, accurate for nearly (anti)parallel ones
-/// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2), or π − 2·asin(|a + b|/2)
-/// past a right angle), where acos(a·b) loses half its digits.
+/// The spherical-triangle routines for one precision (`$f` with vectors
+/// `$V2`, `$V3`): expanded here for f32 and in [`in_f64`] for f64.
 ///
-/// ```
-/// use glam::Vec3;
-/// use lumis_sampling::spherical_triangle::angle_between;
-/// assert!((angle_between(Vec3::X, Vec3::Y) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
-/// assert!((angle_between(Vec3::X, -Vec3::X) - std::f32::consts::PI).abs() < 1e-6);
-/// ```
-#[inline]
-pub fn angle_between(a: Vec3, b: Vec3) -> f32 {
-    if a.dot(b) < 0.0 {
-        std::f32::consts::PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
-    } else {
-        2.0 * ((b - a).length() / 2.0).min(1.0).asin()
-    }
-}
+/// `$refine(v, p, b, u_x, c′)` may polish Arvo's vertex c′ on arc a–c
+/// (identity in f32, Newton's method in f64).
+macro_rules! spherical_triangle_routines {
+    ($f:ident, $V2:ident, $V3:ident, $refine:path) => {
+        /// Angle between two unit vectors, accurate for nearly (anti)parallel ones
+        /// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2), or π − 2·asin(|a + b|/2)
+        /// past a right angle), where acos(a·b) loses half its digits.
+        #[inline]
+        pub fn angle_between(a: $V3, b: $V3) -> $f {
+            if a.dot(b) < 0.0 {
+                core::$f::consts::PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
+            } else {
+                2.0 * ((b - a).length() / 2.0).min(1.0).asin()
+            }
+        }
 
-/// `a·b − c·d` with one rounding less (Kahan's algorithm via FMA).
-#[inline]
-fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
-    let cd = c * d;
-    let err = (-c).mul_add(d, cd);
-    let dop = a.mul_add(b, -cd);
-    dop + err
-}
+        /// `a·b − c·d` with one rounding less (Kahan's algorithm via FMA).
+        #[inline]
+        fn difference_of_products(a: $f, b: $f, c: $f, d: $f) -> $f {
+            let cd = c * d;
+            let err = (-c).mul_add(d, cd);
+            let dop = a.mul_add(b, -cd);
+            dop + err
+        }
 
-/// `a·b + c·d` with one rounding less.
-#[inline]
-fn sum_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
-    let cd = c * d;
-    let err = c.mul_add(d, -cd);
-    let sop = a.mul_add(b, cd);
-    sop + err
-}
+        /// `a·b + c·d` with one rounding less.
+        #[inline]
+        fn sum_of_products(a: $f, b: $f, c: $f, d: $f) -> $f {
+            let cd = c * d;
+            let err = c.mul_add(d, -cd);
+            let sop = a.mul_add(b, cd);
+            sop + err
+        }
 
-/// The component of `v` orthogonal to unit `w`, normalised (zero if parallel).
-#[inline]
-fn gram_schmidt(v: Vec3, w: Vec3) -> Vec3 {
-    (v - v.dot(w) * w).normalize_or_zero()
-}
+        /// The component of `v` orthogonal to unit `w`, normalised (zero if parallel).
+        #[inline]
+        fn gram_schmidt(v: $V3, w: $V3) -> $V3 {
+            (v - v.dot(w) * w).normalize_or_zero()
+        }
 
-/// Solid angle (sr) of the spherical triangle with unit vertices `a`, `b`,
-/// `c`: Ω = |2·atan2(a·(b×c), 1 + a·b + a·c + b·c)| (Van Oosterom & Strackee
-/// 1983), accurate down to tiny triangles.
-#[inline]
-pub fn spherical_triangle_area(a: Vec3, b: Vec3, c: Vec3) -> f32 {
-    (2.0 * a
-        .dot(b.cross(c))
-        .atan2(1.0 + a.dot(b) + a.dot(c) + b.dot(c)))
-    .abs()
-}
+        /// Solid angle (sr) of the spherical triangle with unit vertices `a`, `b`,
+        /// `c`: Ω = |2·atan2(a·(b×c), 1 + a·b + a·c + b·c)| (Van Oosterom & Strackee
+        /// 1983), accurate down to tiny triangles.
+        #[inline]
+        pub fn spherical_triangle_area(a: $V3, b: $V3, c: $V3) -> $f {
+            (2.0 * a
+                .dot(b.cross(c))
+                .atan2(1.0 + a.dot(b) + a.dot(c) + b.dot(c)))
+            .abs()
+        }
 
-/// Solid angle (sr) that triangle `v` subtends from point `p`.
-#[inline]
-pub fn triangle_solid_angle(v: [Vec3; 3], p: Vec3) -> f32 {
-    spherical_triangle_area(
-        (v[0] - p).normalize_or_zero(),
-        (v[1] - p).normalize_or_zero(),
-        (v[2] - p).normalize_or_zero(),
-    )
-}
+        /// Solid angle (sr) that triangle `v` subtends from point `p`.
+        #[inline]
+        pub fn triangle_solid_angle(v: [$V3; 3], p: $V3) -> $f {
+            spherical_triangle_area(
+                (v[0] - p).normalize_or_zero(),
+                (v[1] - p).normalize_or_zero(),
+                (v[2] - p).normalize_or_zero(),
+            )
+        }
 
-/// Sample a direction uniformly over the solid angle triangle `v` subtends
-/// from `p` (Arvo 1995; pbrt-v4 `SampleSphericalTriangle`): `u.x` chooses the
-/// sub-triangle area A′ = u.x·Ω, `u.y` the point along the arc from vertex 1.
-///
-/// Returns the barycentrics `(b0, b1, b2)` of the point the direction hits on
-/// the triangle, and 1/Ω with Ω from the vertex angles (α + β + γ − π; use
-/// [`triangle_solid_angle`] for a density that agrees with the inverse), or
-/// `None` for a degenerate triangle (collinear directions).
-pub fn sample_spherical_triangle(v: [Vec3; 3], p: Vec3, u: Vec2) -> Option<(Vec3, f32)> {
-    let a = (v[0] - p).normalize_or_zero();
-    let b = (v[1] - p).normalize_or_zero();
-    let c = (v[2] - p).normalize_or_zero();
-    let n_ab = a.cross(b);
-    let n_bc = b.cross(c);
-    let n_ca = c.cross(a);
-    if n_ab.length_squared() == 0.0 || n_bc.length_squared() == 0.0 || n_ca.length_squared() == 0.0
-    {
-        return None;
-    }
-    let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
-    // Angles at the vertices (between the great-circle planes).
-    let alpha = angle_between(n_ab, -n_ca);
-    let beta = angle_between(n_bc, -n_ab);
-    let gamma = angle_between(n_ca, -n_bc);
-    // A′ + π, uniform between π and A + π (Arvo's Â, offset by π).
-    let a_pi = alpha + beta + gamma;
-    let ap_pi = std::f32::consts::PI + u.x * (a_pi - std::f32::consts::PI);
-    let area = a_pi - std::f32::consts::PI;
-    let inv_area = if area > 0.0 { 1.0 / area } else { 0.0 };
-    // cos β′ of the vertex c′ on arc a–c that closes the sub-triangle (a, b, c′)
-    // of area A′ (Arvo's s, t with φ = A′ + π − α).
-    let (sin_alpha, cos_alpha) = alpha.sin_cos();
-    let (sin_ap, cos_ap) = ap_pi.sin_cos();
-    let sin_phi = sin_ap * cos_alpha - cos_ap * sin_alpha;
-    let cos_phi = cos_ap * cos_alpha + sin_ap * sin_alpha;
-    let k1 = cos_phi + cos_alpha;
-    let k2 = sin_phi - sin_alpha * a.dot(b);
-    let cos_bp = (k2 + difference_of_products(k2, cos_phi, k1, sin_phi) * cos_alpha)
-        / (sum_of_products(k2, sin_phi, k1, cos_phi) * sin_alpha);
-    // NaN (a triangle that fills nearly a hemisphere) becomes -1 here; the
-    // caller avoids that range by its solid-angle threshold.
-    let cos_bp = if cos_bp.is_nan() {
-        -1.0
-    } else {
-        cos_bp.clamp(-1.0, 1.0)
+        /// Sample a direction uniformly over the solid angle triangle `v` subtends
+        /// from `p` (Arvo 1995; pbrt-v4 `SampleSphericalTriangle`): `u.x` chooses the
+        /// sub-triangle area A′ = u.x·Ω, `u.y` the point along the arc from vertex 1.
+        ///
+        /// Returns the barycentrics `(b0, b1, b2)` of the point the direction hits on
+        /// the triangle, and 1/Ω with Ω from the vertex angles (α + β + γ − π; use
+        /// [`triangle_solid_angle`] for a density that agrees with the inverse), or
+        /// `None` for a degenerate triangle (collinear directions).
+        pub fn sample_spherical_triangle(v: [$V3; 3], p: $V3, u: $V2) -> Option<($V3, $f)> {
+            let a = (v[0] - p).normalize_or_zero();
+            let b = (v[1] - p).normalize_or_zero();
+            let c = (v[2] - p).normalize_or_zero();
+            let n_ab = a.cross(b);
+            let n_bc = b.cross(c);
+            let n_ca = c.cross(a);
+            if n_ab.length_squared() == 0.0
+                || n_bc.length_squared() == 0.0
+                || n_ca.length_squared() == 0.0
+            {
+                return None;
+            }
+            let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
+            // Angles at the vertices (between the great-circle planes).
+            let alpha = angle_between(n_ab, -n_ca);
+            let beta = angle_between(n_bc, -n_ab);
+            let gamma = angle_between(n_ca, -n_bc);
+            // A′ + π, uniform between π and A + π (Arvo's Â, offset by π).
+            let a_pi = alpha + beta + gamma;
+            let ap_pi = core::$f::consts::PI + u.x * (a_pi - core::$f::consts::PI);
+            let area = a_pi - core::$f::consts::PI;
+            let inv_area = if area > 0.0 { 1.0 / area } else { 0.0 };
+            // cos β′ of the vertex c′ on arc a–c that closes the sub-triangle (a, b, c′)
+            // of area A′ (Arvo's s, t with φ = A′ + π − α).
+            let (sin_alpha, cos_alpha) = alpha.sin_cos();
+            let (sin_ap, cos_ap) = ap_pi.sin_cos();
+            let sin_phi = sin_ap * cos_alpha - cos_ap * sin_alpha;
+            let cos_phi = cos_ap * cos_alpha + sin_ap * sin_alpha;
+            let k1 = cos_phi + cos_alpha;
+            let k2 = sin_phi - sin_alpha * a.dot(b);
+            let cos_bp = (k2 + difference_of_products(k2, cos_phi, k1, sin_phi) * cos_alpha)
+                / (sum_of_products(k2, sin_phi, k1, cos_phi) * sin_alpha);
+            // NaN (a triangle that fills nearly a hemisphere) becomes -1 here; the
+            // caller avoids that range by its solid-angle threshold.
+            let cos_bp = if cos_bp.is_nan() {
+                -1.0
+            } else {
+                cos_bp.clamp(-1.0, 1.0)
+            };
+            let sin_bp = (1.0 - cos_bp * cos_bp).max(0.0).sqrt();
+            let cp = cos_bp * a + sin_bp * gram_schmidt(c, a);
+            let cp = $refine(v, p, b, u.x, cp);
+            // A direction on the arc b–c′, uniform in 1 − cos θ from b.
+            // 1 − cos θ = u.y (1 − c′·b), with 1 − x·y = |x − y|²/2 for unit vectors
+            // (no cancellation for small triangles), and sin θ = √(x(2 − x)).
+            let one_minus_cos = u.y * 0.5 * (cp - b).length_squared();
+            let cos_theta = 1.0 - one_minus_cos;
+            let sin_theta = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0).sqrt();
+            let w = cos_theta * b + sin_theta * gram_schmidt(cp, b);
+            // Barycentrics of the ray p + t·w on the triangle (Möller–Trumbore).
+            let e1 = v[1] - v[0];
+            let e2 = v[2] - v[0];
+            let s1 = w.cross(e2);
+            let divisor = s1.dot(e1);
+            if divisor == 0.0 || !divisor.is_finite() {
+                return Some(($V3::splat(1.0 / 3.0), inv_area));
+            }
+            let inv = 1.0 / divisor;
+            let s = p - v[0];
+            let mut b1 = (s.dot(s1) * inv).clamp(0.0, 1.0);
+            let mut b2 = (w.dot(s.cross(e1)) * inv).clamp(0.0, 1.0);
+            if !(b1.is_finite() && b2.is_finite()) {
+                return Some(($V3::splat(1.0 / 3.0), inv_area));
+            }
+            if b1 + b2 > 1.0 {
+                let sum = b1 + b2;
+                b1 /= sum;
+                b2 /= sum;
+            }
+            Some(($V3::new((1.0 - b1 - b2).max(0.0), b1, b2), inv_area))
+        }
+
+        /// The sample `u` for which [`sample_spherical_triangle`] returns the
+        /// direction `w` (unit, towards a point of triangle `v` from `p`); pbrt-v4
+        /// `InvertSphericalTriangleSample`. Clamped to [0,1]²; (0.5, 0.5) for
+        /// degenerate configurations.
+        pub fn invert_spherical_triangle_sample(v: [$V3; 3], p: $V3, w: $V3) -> $V2 {
+            let a = (v[0] - p).normalize_or_zero();
+            let b = (v[1] - p).normalize_or_zero();
+            let c = (v[2] - p).normalize_or_zero();
+            let n_ab = a.cross(b);
+            let n_bc = b.cross(c);
+            let n_ca = c.cross(a);
+            if n_ab.length_squared() == 0.0
+                || n_bc.length_squared() == 0.0
+                || n_ca.length_squared() == 0.0
+            {
+                return $V2::splat(0.5);
+            }
+            let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
+            let alpha = angle_between(n_ab, -n_ca);
+            let beta = angle_between(n_bc, -n_ab);
+            let gamma = angle_between(n_ca, -n_bc);
+            // c′: where the great circle through b and w meets arc a–c.
+            let mut cp = b.cross(w).cross(c.cross(a)).normalize_or_zero();
+            if cp.dot(a + c) < 0.0 {
+                cp = -cp;
+            }
+            // u0 = A′/A, the sub-triangle (a, b, c′) over the whole, both by the
+            // atan2 formula, which stays accurate for tiny triangles (pbrt-v4 uses
+            // the vertex angles here and snaps u0 to 0 within 0.1° of a instead).
+            let _ = (alpha, beta, gamma);
+            let u0 = spherical_triangle_area(a, b, cp) / spherical_triangle_area(a, b, c);
+            let u1 = (w - b).length_squared() / (cp - b).length_squared();
+            let clamp01 = |x: $f| if x.is_nan() { 0.5 } else { x.clamp(0.0, 1.0) };
+            $V2::new(clamp01(u0), clamp01(u1))
+        }
     };
-    let sin_bp = (1.0 - cos_bp * cos_bp).max(0.0).sqrt();
-    let cp = cos_bp * a + sin_bp * gram_schmidt(c, a);
-    // A direction on the arc b–c′, uniform in 1 − cos θ from b.
-    // 1 − cos θ = u.y (1 − c′·b), with 1 − x·y = |x − y|²/2 for unit vectors
-    // (no cancellation for small triangles), and sin θ = √(x(2 − x)).
-    let one_minus_cos = u.y * 0.5 * (cp - b).length_squared();
-    let cos_theta = 1.0 - one_minus_cos;
-    let sin_theta = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0).sqrt();
-    let w = cos_theta * b + sin_theta * gram_schmidt(cp, b);
-    // Barycentrics of the ray p + t·w on the triangle (Möller–Trumbore).
-    let e1 = v[1] - v[0];
-    let e2 = v[2] - v[0];
-    let s1 = w.cross(e2);
-    let divisor = s1.dot(e1);
-    if divisor == 0.0 || !divisor.is_finite() {
-        return Some((Vec3::splat(1.0 / 3.0), inv_area));
-    }
-    let inv = 1.0 / divisor;
-    let s = p - v[0];
-    let mut b1 = (s.dot(s1) * inv).clamp(0.0, 1.0);
-    let mut b2 = (w.dot(s.cross(e1)) * inv).clamp(0.0, 1.0);
-    if !(b1.is_finite() && b2.is_finite()) {
-        return Some((Vec3::splat(1.0 / 3.0), inv_area));
-    }
-    if b1 + b2 > 1.0 {
-        let sum = b1 + b2;
-        b1 /= sum;
-        b2 /= sum;
-    }
-    Some((Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2), inv_area))
 }
 
-/// The sample `u` for which [`sample_spherical_triangle`] returns the
-/// direction `w` (unit, towards a point of triangle `v` from `p`); pbrt-v4
-/// `InvertSphericalTriangleSample`. Clamped to [0,1]²; (0.5, 0.5) for
-/// degenerate configurations.
-pub fn invert_spherical_triangle_sample(v: [Vec3; 3], p: Vec3, w: Vec3) -> Vec2 {
-    let a = (v[0] - p).normalize_or_zero();
-    let b = (v[1] - p).normalize_or_zero();
-    let c = (v[2] - p).normalize_or_zero();
-    let n_ab = a.cross(b);
-    let n_bc = b.cross(c);
-    let n_ca = c.cross(a);
-    if n_ab.length_squared() == 0.0 || n_bc.length_squared() == 0.0 || n_ca.length_squared() == 0.0
-    {
-        return Vec2::splat(0.5);
+spherical_triangle_routines!(f32, Vec2, Vec3, keep_arc_vertex);
+
+/// The f32 construction keeps Arvo's c′ as it is (the baseline's numbers).
+#[inline(always)]
+fn keep_arc_vertex(_v: [Vec3; 3], _p: Vec3, _b: Vec3, _u_x: f32, cp: Vec3) -> Vec3 {
+    cp
+}
+
+/// The same routines in f64 (glam's `DVec2`, `DVec3`), for receivers close
+/// to the plane of the triangle. Seen from there the spherical triangle is a
+/// sliver along a great circle: the great-circle normals `a×b`, `b×c`, `c×a`
+/// are nearly parallel, two vertex angles are nearly 0 and one nearly π, and
+/// their f32 rounding (about 1e-7 absolute) is a relative error of about
+/// 1e-7/(h/d) in the construction (h the height above the plane, d the
+/// distance). In f64 the same construction keeps nine more digits: its
+/// relative error is about 1e-16·d/h. The inputs are f32 positions widened
+/// exactly, so both precisions see the same triangle.
+///
+/// ```
+/// use glam::{DVec2, DVec3};
+/// use lumis_sampling::spherical_triangle::in_f64;
+/// // A receiver 1e-5 above the plane z = 0 of a unit triangle beside it.
+/// let v = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0), DVec3::new(1.5, 1.0, 0.0)];
+/// let p = DVec3::new(0.0, 0.0, 1e-5);
+/// let (b, inv_omega) = in_f64::sample_spherical_triangle(v, p, DVec2::new(0.3, 0.6)).unwrap();
+/// assert!((b.x + b.y + b.z - 1.0).abs() < 1e-12);
+/// let omega = in_f64::triangle_solid_angle(v, p);
+/// assert!((inv_omega * omega - 1.0).abs() < 1e-6, "{}", inv_omega * omega);
+/// ```
+pub mod in_f64 {
+    use glam::{DVec2, DVec3};
+
+    spherical_triangle_routines!(f64, DVec2, DVec3, refine_arc_vertex);
+
+    /// Newton's method on Arvo's vertex c′ (unit, on arc a–c): the point
+    /// q(t) = v0 + t·(v2 − v0) of the triangle's edge whose sub-triangle
+    /// (v0, v1, q) subtends `u_x`·Ω, both solid angles by the atan2 formula
+    /// the inverse uses. Arvo's closed form gives cos β′ as a quotient by
+    /// sin α, and near the plane α → 0: at 1e-5 of an edge from the plane
+    /// its c′ was off by 1.3e-5 in u.x even in f64, and at 1e-6 the samples
+    /// no longer followed their density (chi-square). Started from it,
+    /// Newton converges in one or two steps.
+    ///
+    /// Ω(t) grows monotonically from 0 to Ω; moving q along the edge adds
+    /// the thin triangle (v1, q, q + dq), so with q̂ the unit direction of q
+    /// from p and e = v2 − v0,
+    /// dΩ/dt = |b·(q̂ × e)| / (|q − p|·(1 + b·q̂))
+    /// (the atan2 formula of a triangle with two coincident vertices). Each
+    /// step is kept inside the bracket of t known so far, bisecting when
+    /// Newton would leave it.
+    fn refine_arc_vertex(v: [DVec3; 3], p: DVec3, b: DVec3, u_x: f64, cp: DVec3) -> DVec3 {
+        let o = v[0] - p;
+        let e = v[2] - v[0];
+        let a = o.normalize_or_zero();
+        let target = u_x * spherical_triangle_area(a, b, (v[2] - p).normalize_or_zero());
+        // Arvo's c′ as an edge parameter: the t with (o + t·e) ∥ c′.
+        let m = e.cross(cp);
+        let m2 = m.length_squared();
+        let mut t = if m2 > 0.0 {
+            (-o.cross(cp).dot(m) / m2).clamp(0.0, 1.0)
+        } else {
+            u_x
+        };
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..8 {
+            let q = o + t * e;
+            let dist = q.length();
+            let q_hat = q / dist;
+            let f = spherical_triangle_area(a, b, q_hat) - target;
+            if f == 0.0 {
+                break;
+            }
+            if f < 0.0 {
+                lo = t;
+            } else {
+                hi = t;
+            }
+            let slope = b.dot(q_hat.cross(e)).abs() / (dist * (1.0 + b.dot(q_hat)));
+            let mut next = t - f / slope;
+            if !(next >= lo && next <= hi) {
+                next = 0.5 * (lo + hi);
+            }
+            let step = (next - t).abs();
+            t = next;
+            if step <= 1e-15 {
+                break;
+            }
+        }
+        let q = (o + t * e).normalize_or_zero();
+        if q == DVec3::ZERO { cp } else { q }
     }
-    let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
-    let alpha = angle_between(n_ab, -n_ca);
-    let beta = angle_between(n_bc, -n_ab);
-    let gamma = angle_between(n_ca, -n_bc);
-    // c′: where the great circle through b and w meets arc a–c.
-    let mut cp = b.cross(w).cross(c.cross(a)).normalize_or_zero();
-    if cp.dot(a + c) < 0.0 {
-        cp = -cp;
-    }
-    // u0 = A′/A, the sub-triangle (a, b, c′) over the whole, both by the
-    // atan2 formula, which stays accurate for tiny triangles (pbrt-v4 uses
-    // the vertex angles here and snaps u0 to 0 within 0.1° of a instead).
-    let _ = (alpha, beta, gamma);
-    let u0 = spherical_triangle_area(a, b, cp) / spherical_triangle_area(a, b, c);
-    let u1 = (w - b).length_squared() / (cp - b).length_squared();
-    let clamp01 = |x: f32| if x.is_nan() { 0.5 } else { x.clamp(0.0, 1.0) };
-    Vec2::new(clamp01(u0), clamp01(u1))
 }
 
 /// Sample x ∈ [0,1) with density ∝ (1 − x)·a + x·b (a, b ≥ 0, not both 0):

@@ -54,32 +54,48 @@ fn point(v: [Vec3; 3], s: f64, t: f64) -> DVec3 {
     v[0].as_dvec3() * b0 + v[1].as_dvec3() * b1 + v[2].as_dvec3() * b2
 }
 
-fn cell(b: Vec3) -> usize {
-    let b0 = f64::from(b.x);
+fn cell(b: DVec3) -> usize {
+    let b0 = b.x;
     let s = (1.0 - b0) * (1.0 - b0);
-    let t = if b0 < 1.0 {
-        f64::from(b.z) / (1.0 - b0)
-    } else {
-        0.0
-    };
+    let t = if b0 < 1.0 { b.z / (1.0 - b0) } else { 0.0 };
     let i = ((s * RES as f64) as usize).min(RES - 1);
     let j = ((t * RES as f64) as usize).min(RES - 1);
     i * RES + j
 }
 
+/// A sampler under test: the unit square to barycentrics on the triangle.
+type Sampler<'a> = &'a dyn Fn(Vec2) -> Option<DVec3>;
+
+/// The f32 sampler from the origin, optionally warped by `warp` weights.
+fn f32_sampler(v: [Vec3; 3], warp: Option<Vec3>) -> impl Fn(Vec2) -> Option<DVec3> {
+    move |u| {
+        let u = match warp {
+            Some(n) => sample_bilinear(u, cosine_warp_weights(v, Vec3::ZERO, n)),
+            None => u,
+        };
+        sample_spherical_triangle(v, Vec3::ZERO, u).map(|(b, _)| b.as_dvec3())
+    }
+}
+
 /// Chi-square of the sampler (optionally warped by `warp` weights) against
 /// the solid-angle density `pdf(ω)`.
 fn run(v: [Vec3; 3], warp: Option<Vec3>, pdf: &dyn Fn(Vec3) -> f64, seed: u64) -> Chi2Outcome {
-    let p = Vec3::ZERO;
+    run_sampler(v, &f32_sampler(v, warp), &|w| pdf(w.as_vec3()), seed)
+}
+
+/// Chi-square of `sample` against the solid-angle density `pdf(ω)` (ω seen
+/// from the origin).
+fn run_sampler(
+    v: [Vec3; 3],
+    sample: Sampler,
+    pdf: &dyn Fn(DVec3) -> f64,
+    seed: u64,
+) -> Chi2Outcome {
     let mut observed = vec![0.0; RES * RES + 1];
     let mut rng = Pcg32::new(seed, 77);
     for _ in 0..SAMPLES {
-        let mut u = rng.next_2d();
-        if let Some(n) = warp {
-            u = sample_bilinear(u, cosine_warp_weights(v, p, n));
-        }
-        match sample_spherical_triangle(v, p, u) {
-            Some((b, _)) => observed[cell(b)] += 1.0,
+        match sample(rng.next_2d()) {
+            Some(b) => observed[cell(b)] += 1.0,
             None => observed[RES * RES] += 1.0,
         }
     }
@@ -109,7 +125,7 @@ fn run(v: [Vec3; 3], warp: Option<Vec3>, pdf: &dyn Fn(Vec3) -> f64, seed: u64) -
                             let d2 = x.length_squared();
                             let w = x / d2.sqrt();
                             let jac = w.dot(ng).abs() / d2 * area; // dω / (ds dt)
-                            m += ws * wt * 0.25 * hs * hs * jac * pdf(w.as_vec3());
+                            m += ws * wt * 0.25 * hs * hs * jac * pdf(w);
                         }
                     }
                 }
@@ -213,5 +229,108 @@ fn threshold_sweep() {
             o.statistic,
             o.dof
         );
+    }
+}
+
+/// Triangles whose plane passes at height `h` from the origin, beside it
+/// (the nearest edge about 0.6 away): from the origin each is a sliver
+/// along the horizon, Ω ≈ 1.3·h. With a receiver normal for the warp: in
+/// the triangle's plane (a wall beside an emitter) and along it (a ceiling
+/// around a lamp just below it).
+fn near_plane_cases(h: f32) -> Vec<([Vec3; 3], Vec3)> {
+    let base = [
+        Vec3::new(0.4, -0.8, h),
+        Vec3::new(2.1, -0.5, h),
+        Vec3::new(1.0, 1.1, h),
+    ];
+    vec![
+        (base, Vec3::new(0.9, 0.1, 0.1).normalize()),
+        (base.map(|p| Vec3::new(p.z, p.x, p.y)), Vec3::X),
+    ]
+}
+
+/// The f64 sampler of `in_f64`, from the origin, behind the f32 warp.
+fn f64_sampler(v: [Vec3; 3], warp: Option<Vec3>) -> impl Fn(Vec2) -> Option<DVec3> {
+    move |u| {
+        let u = match warp {
+            Some(n) => sample_bilinear(u, cosine_warp_weights(v, Vec3::ZERO, n)),
+            None => u,
+        };
+        in_f64::sample_spherical_triangle(v.map(Vec3::as_dvec3), DVec3::ZERO, u.as_dvec2())
+            .map(|(b, _)| b)
+    }
+}
+
+/// The density of [`f64_sampler`]: bilinear_pdf(u)/Ω with u and Ω in f64.
+fn f64_pdf(v: [Vec3; 3], warp: Option<Vec3>) -> impl Fn(DVec3) -> f64 {
+    let vd = v.map(Vec3::as_dvec3);
+    let omega = in_f64::triangle_solid_angle(vd, DVec3::ZERO);
+    move |w| {
+        let warp_pdf = match warp {
+            Some(n) => {
+                let u = in_f64::invert_spherical_triangle_sample(vd, DVec3::ZERO, w);
+                f64::from(bilinear_pdf(
+                    u.as_vec2(),
+                    cosine_warp_weights(v, Vec3::ZERO, n),
+                ))
+            }
+            None => 1.0,
+        };
+        warp_pdf / omega
+    }
+}
+
+/// Heights of [`near_plane_cases`]: 1e-2 is where area sampling took over
+/// before the f64 routines; 1e-7 is the f32 rounding of the coordinates.
+const NEAR_PLANE_HEIGHTS: [f32; 6] = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
+
+/// Near a triangle's plane the f64 sampler, uniform and warped, follows the
+/// f64 density (chi-square, Šidák-corrected over every case).
+#[test]
+fn f64_sampler_matches_its_density_near_the_plane() {
+    let tests = 2 * 2 * NEAR_PLANE_HEIGHTS.len();
+    let alpha = sidak_alpha(FAMILY_ALPHA, tests);
+    let mut seed = 500;
+    for h in NEAR_PLANE_HEIGHTS {
+        for (k, (v, n)) in near_plane_cases(h).into_iter().enumerate() {
+            for warp in [None, Some(n)] {
+                seed += 1;
+                let o = run_sampler(v, &f64_sampler(v, warp), &f64_pdf(v, warp), seed);
+                println!("h {h:e} case {k} warp {}: {o:?}", warp.is_some());
+                assert!(o.passes(alpha), "h {h:e} case {k} warp {warp:?}: {o:?}");
+            }
+        }
+    }
+}
+
+/// Why the f64 routines exist: at 1e-5 of the way to the plane the f32
+/// construction no longer follows its density (its sliver is off by a
+/// fraction of its own width), and this harness tells.
+#[test]
+fn f32_sampler_fails_near_the_plane() {
+    let (v, _) = near_plane_cases(1e-5)[0];
+    let o = run_sampler(v, &f32_sampler(v, None), &f64_pdf(v, None), 9);
+    println!("{o:?}");
+    assert!(!o.passes(sidak_alpha(FAMILY_ALPHA, 1)), "{o:?}");
+}
+
+/// The f64 sample/inverse round trip near the plane.
+#[test]
+fn f64_inverse_round_trips_near_the_plane() {
+    let mut rng = Pcg32::new(8, 9);
+    for h in NEAR_PLANE_HEIGHTS {
+        for (v, _) in near_plane_cases(h) {
+            let vd = v.map(Vec3::as_dvec3);
+            for _ in 0..2000 {
+                let u = (rng.next_2d() * 0.98 + Vec2::splat(0.01)).as_dvec2();
+                let (b, _) = in_f64::sample_spherical_triangle(vd, DVec3::ZERO, u).unwrap();
+                let x = vd[0] * b.x + vd[1] * b.y + vd[2] * b.z;
+                let back = in_f64::invert_spherical_triangle_sample(vd, DVec3::ZERO, x.normalize());
+                assert!(
+                    (back - u).abs().max_element() < 1e-9,
+                    "h {h:e}: {u} -> {back}"
+                );
+            }
+        }
     }
 }

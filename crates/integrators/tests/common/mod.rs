@@ -422,26 +422,13 @@ pub fn square_light_floor(a: f32, h: f32, l: f32, rho: f32, yfov: f32) -> (Scene
     (scene, rho as f64 * l as f64 * f)
 }
 
-/// Slack (absolute, added to the z·standard-error bound) on the image mean
-/// of [`furnace_box`] for estimator `kind`, whose exact value is `expected`:
-/// 1e-4, rounding only, except for NEE. NEE there: a receiver near an edge
-/// sees the adjacent wall at grazing angles, where the light sample's weight
-/// has unbounded variance, so the mean of a finite render is skewed low and
-/// its standard error understated. Measured over 64 renders (32², 16 spp):
-/// median 0.6 % low, one render 38 % high, mean within one standard error of
-/// the runs (MIS: ±0.03 %). So 2 % for NEE; the furnace spheres check NEE
-/// tightly.
-pub fn furnace_box_slack(kind: IntegratorKind, expected: f64) -> f64 {
-    if kind == IntegratorKind::Nee {
-        0.02 * expected
-    } else {
-        1e-4
-    }
-}
-
 /// A closed diffuse box of albedo ρ whose walls emit L_e, seen from inside:
 /// radiance L_e/(1 − ρ) everywhere at unbounded depth, L_e·(1 − ρ^D)/(1 − ρ)
-/// at depth D.
+/// at depth D. Every estimator's mean is within its standard error here:
+/// near each edge a wall sees its neighbour edge-on, which the light sampler
+/// samples as a spherical triangle in f64 (`lumis_lights::MIN_PLANE_DISTANCE`);
+/// by area, as before, NEE's mean over 64 renders (32², 16 spp) ranged from
+/// 1.4 % low to 27 % high, against ±0.5 % now.
 pub fn furnace_box(albedo: f32, le: f32) -> Scene {
     let mut mesh = TriangleMesh::new();
     cuboid(
