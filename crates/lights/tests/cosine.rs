@@ -156,6 +156,56 @@ fn shading_point(p: Vec3, ns: Vec3) -> ShadingPoint {
     }
 }
 
+/// The two-sided normal quantile of `ALPHA` Šidák-corrected for `tests`
+/// z-tests.
+fn z_critical(tests: usize) -> f64 {
+    let a = 1.0 - (1.0 - ALPHA).powf(1.0 / tests as f64);
+    statrs::distribution::ContinuousCDF::inverse_cdf(
+        &statrs::distribution::Normal::new(0.0, 1.0).unwrap(),
+        1.0 - a / 2.0,
+    )
+}
+
+/// `n` light samples from `sp`: for each test function g_j (of the sampled
+/// direction) the sum and the sum of squares of g_j(ω)/p(ω) (a failed
+/// sample counts as 0), and the largest relative difference between a
+/// sample's pdf and the hit pdf of its point.
+#[allow(clippy::too_many_arguments)]
+fn light_sample_moments<const K: usize>(
+    ls: &LightSampler,
+    opts: LightOptions,
+    mesh: &TriangleMesh,
+    sp: &ShadingPoint,
+    rng: &mut lumis_sampling::rng::Pcg32,
+    n: usize,
+    g: impl Fn(Vec3) -> [f64; K],
+) -> ([f64; K], [f64; K], f32) {
+    let mut sums = [0.0f64; K];
+    let mut sq = [0.0f64; K];
+    let mut worst = 0.0f32;
+    for _ in 0..n {
+        let Some(s) = ls.sample(
+            opts,
+            mesh,
+            sp,
+            rng.next_2d(),
+            rng.next_2d(),
+            &mut LightMemo::new(),
+        ) else {
+            continue;
+        };
+        let h = ls.pdf_triangle_hit(opts, mesh, sp, s.prim, s.p, &mut LightMemo::new());
+        worst = worst.max((h - s.pdf).abs() / s.pdf);
+        let gs = g(s.wi);
+        for j in 0..K {
+            let x = gs[j] / s.pdf as f64;
+            sums[j] += x;
+            sq[j] += x * x;
+        }
+    }
+    (sums, sq, worst)
+}
+
 /// E[g(ω)/p(ω)] = ∫_lamp g dω for g = 1 (the solid angle) and g = ω·a for
 /// three axes a (the vector irradiance): exact values, z-tests with Šidák
 /// correction. A density off by a constant (a wrong miss correction) or in
@@ -168,15 +218,7 @@ fn cosine_sampled_lamp_integrates_exactly() {
     let opts = LightOptions::default();
     let tris: Vec<[Vec3; 3]> = (0..2).map(|i| mesh.vertices(i)).collect();
     let rs = receivers();
-    let tests = rs.len() * 4;
-    // Two-sided normal quantile at the corrected level.
-    let z_crit = {
-        let a = 1.0 - (1.0 - ALPHA).powf(1.0 / tests as f64);
-        statrs::distribution::ContinuousCDF::inverse_cdf(
-            &statrs::distribution::Normal::new(0.0, 1.0).unwrap(),
-            1.0 - a / 2.0,
-        )
-    };
+    let z_crit = z_critical(rs.len() * 4);
     let mut rng = lumis_sampling::rng::Pcg32::new(99, 1);
     for (k, &(p, ns)) in rs.iter().enumerate() {
         let sp = shading_point(p, ns);
@@ -194,30 +236,9 @@ fn cosine_sampled_lamp_integrates_exactly() {
             }
         }
         let n = 200_000;
-        let mut sums = [0.0f64; 4];
-        let mut sq = [0.0f64; 4];
-        let mut worst = 0.0f32;
-        for _ in 0..n {
-            let Some(s) = ls.sample(
-                opts,
-                &mesh,
-                &sp,
-                rng.next_2d(),
-                rng.next_2d(),
-                &mut LightMemo::new(),
-            ) else {
-                continue;
-            };
-            let h = ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p, &mut LightMemo::new());
-            worst = worst.max((h - s.pdf).abs() / s.pdf);
-            let w = s.wi;
-            let g = [1.0, w.x as f64, w.y as f64, w.z as f64];
-            for j in 0..4 {
-                let x = g[j] / s.pdf as f64;
-                sums[j] += x;
-                sq[j] += x * x;
-            }
-        }
+        let (sums, sq, worst) = light_sample_moments(&ls, opts, &mesh, &sp, &mut rng, n, |w| {
+            [1.0, w.x as f64, w.y as f64, w.z as f64]
+        });
         assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");
         let exact = [omega, vec_irr[0], vec_irr[1], vec_irr[2]];
         for j in 0..4 {
@@ -312,88 +333,58 @@ fn near_plane_light_samples_are_unbiased_and_tame() {
         selection: lumis_lights::LightSelection::Power,
         ..LightOptions::default()
     };
-    let tests = rs.len() * 4;
-    let z_crit = {
-        let a = 1.0 - (1.0 - ALPHA).powf(1.0 / tests as f64);
-        statrs::distribution::ContinuousCDF::inverse_cdf(
-            &statrs::distribution::Normal::new(0.0, 1.0).unwrap(),
-            1.0 - a / 2.0,
-        )
-    };
+    let z_crit = z_critical(rs.len() * 4);
     let mut rng = lumis_sampling::rng::Pcg32::new(123, 4);
-    {
-        for (k, &(p, ns)) in rs.iter().enumerate() {
-            let sp = shading_point(p, ns);
-            let omega: f64 = tris.iter().map(|&t| solid_angle(t, p)).sum();
-            let mut vec_irr = [0.0f64; 3];
-            for &t in &tris {
-                let s = vector_irradiance(t, p);
-                // ∫ ω dω points towards the triangle.
-                let c = (t[0] + t[1] + t[2]) / 3.0 - p;
-                let sign = if s[0] * c.x as f64 + s[1] * c.y as f64 + s[2] * c.z as f64 >= 0.0 {
-                    1.0
-                } else {
-                    -1.0
-                };
-                for j in 0..3 {
-                    vec_irr[j] += sign * s[j];
-                }
+    for (k, &(p, ns)) in rs.iter().enumerate() {
+        let sp = shading_point(p, ns);
+        let omega: f64 = tris.iter().map(|&t| solid_angle(t, p)).sum();
+        let mut vec_irr = [0.0f64; 3];
+        for &t in &tris {
+            let s = vector_irradiance(t, p);
+            // ∫ ω dω points towards the triangle.
+            let c = (t[0] + t[1] + t[2]) / 3.0 - p;
+            let sign = if s[0] * c.x as f64 + s[1] * c.y as f64 + s[2] * c.z as f64 >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            };
+            for j in 0..3 {
+                vec_irr[j] += sign * s[j];
             }
-            let n = 100_000;
-            let mut sums = [0.0f64; 5];
-            let mut sq = [0.0f64; 5];
-            let mut worst = 0.0f32;
-            for _ in 0..n {
-                let Some(s) = ls.sample(
-                    opts,
-                    &mesh,
-                    &sp,
-                    rng.next_2d(),
-                    rng.next_2d(),
-                    &mut LightMemo::new(),
-                ) else {
-                    continue;
-                };
-                let h = ls.pdf_triangle_hit(opts, &mesh, &sp, s.prim, s.p, &mut LightMemo::new());
-                worst = worst.max((h - s.pdf).abs() / s.pdf);
-                let w = s.wi;
-                let g = [
-                    1.0,
-                    w.x as f64,
-                    w.y as f64,
-                    w.z as f64,
-                    w.dot(ns).max(0.0) as f64,
-                ];
-                for j in 0..5 {
-                    let x = g[j] / s.pdf as f64;
-                    sums[j] += x;
-                    sq[j] += x * x;
-                }
-            }
-            assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");
-            let exact = [omega, vec_irr[0], vec_irr[1], vec_irr[2]];
-            for j in 0..4 {
-                let mean = sums[j] / n as f64;
-                let var = (sq[j] / n as f64 - mean * mean).max(0.0);
-                let se = (var / n as f64)
-                    .sqrt()
-                    .max(1e-6 * exact[j].abs())
-                    .max(1e-12);
-                let z = (mean - exact[j]) / se;
-                println!(
-                    "receiver {k}, g{j}: {mean:.6e} vs {:.6e} (z = {z:.2})",
-                    exact[j]
-                );
-                assert!(
-                    z.abs() < z_crit,
-                    "receiver {k}, g{j}: {mean} vs {} (z = {z})",
-                    exact[j]
-                );
-            }
-            let mean = sums[4] / n as f64;
-            let rel_sd = ((sq[4] / n as f64 - mean * mean).max(0.0)).sqrt() / mean;
-            println!("receiver {k} ({p}, n {ns}): irradiance relative sd {rel_sd:.3}");
-            assert!(rel_sd < 2.5, "receiver {k}: relative sd {rel_sd}");
         }
+        let n = 100_000;
+        let (sums, sq, worst) = light_sample_moments(&ls, opts, &mesh, &sp, &mut rng, n, |w| {
+            [
+                1.0,
+                w.x as f64,
+                w.y as f64,
+                w.z as f64,
+                w.dot(ns).max(0.0) as f64,
+            ]
+        });
+        assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");
+        let exact = [omega, vec_irr[0], vec_irr[1], vec_irr[2]];
+        for j in 0..4 {
+            let mean = sums[j] / n as f64;
+            let var = (sq[j] / n as f64 - mean * mean).max(0.0);
+            let se = (var / n as f64)
+                .sqrt()
+                .max(1e-6 * exact[j].abs())
+                .max(1e-12);
+            let z = (mean - exact[j]) / se;
+            println!(
+                "receiver {k}, g{j}: {mean:.6e} vs {:.6e} (z = {z:.2})",
+                exact[j]
+            );
+            assert!(
+                z.abs() < z_crit,
+                "receiver {k}, g{j}: {mean} vs {} (z = {z})",
+                exact[j]
+            );
+        }
+        let mean = sums[4] / n as f64;
+        let rel_sd = ((sq[4] / n as f64 - mean * mean).max(0.0)).sqrt() / mean;
+        println!("receiver {k} ({p}, n {ns}): irradiance relative sd {rel_sd:.3}");
+        assert!(rel_sd < 2.5, "receiver {k}: relative sd {rel_sd}");
     }
 }

@@ -93,6 +93,21 @@ macro_rules! spherical_triangle_routines {
             )
         }
 
+        /// The unit directions (a, b, c) from `p` to the vertices of `v` and
+        /// the unit normals of the great circles a–b, b–c, c–a, or `None` when
+        /// two directions are parallel (a degenerate spherical triangle).
+        #[inline]
+        fn directions_and_normals(v: [$V3; 3], p: $V3) -> Option<([$V3; 3], [$V3; 3])> {
+            let a = (v[0] - p).normalize_or_zero();
+            let b = (v[1] - p).normalize_or_zero();
+            let c = (v[2] - p).normalize_or_zero();
+            let n = [a.cross(b), b.cross(c), c.cross(a)];
+            if n.iter().any(|n| n.length_squared() == 0.0) {
+                return None;
+            }
+            Some(([a, b, c], n.map(|n| n.normalize())))
+        }
+
         /// Sample a direction uniformly over the solid angle triangle `v` subtends
         /// from `p` (Arvo 1995; pbrt-v4 `SampleSphericalTriangle`): `u.x` chooses the
         /// sub-triangle area A′ = u.x·Ω, `u.y` the point along the arc from vertex 1.
@@ -102,19 +117,7 @@ macro_rules! spherical_triangle_routines {
         /// [`triangle_solid_angle`] for a density that agrees with the inverse), or
         /// `None` for a degenerate triangle (collinear directions).
         pub fn sample_spherical_triangle(v: [$V3; 3], p: $V3, u: $V2) -> Option<($V3, $f)> {
-            let a = (v[0] - p).normalize_or_zero();
-            let b = (v[1] - p).normalize_or_zero();
-            let c = (v[2] - p).normalize_or_zero();
-            let n_ab = a.cross(b);
-            let n_bc = b.cross(c);
-            let n_ca = c.cross(a);
-            if n_ab.length_squared() == 0.0
-                || n_bc.length_squared() == 0.0
-                || n_ca.length_squared() == 0.0
-            {
-                return None;
-            }
-            let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
+            let ([a, b, c], [n_ab, n_bc, n_ca]) = directions_and_normals(v, p)?;
             // Angles at the vertices (between the great-circle planes).
             let alpha = angle_between(n_ab, -n_ca);
             let beta = angle_between(n_bc, -n_ab);
@@ -179,22 +182,9 @@ macro_rules! spherical_triangle_routines {
         /// `InvertSphericalTriangleSample`. Clamped to [0,1]²; (0.5, 0.5) for
         /// degenerate configurations.
         pub fn invert_spherical_triangle_sample(v: [$V3; 3], p: $V3, w: $V3) -> $V2 {
-            let a = (v[0] - p).normalize_or_zero();
-            let b = (v[1] - p).normalize_or_zero();
-            let c = (v[2] - p).normalize_or_zero();
-            let n_ab = a.cross(b);
-            let n_bc = b.cross(c);
-            let n_ca = c.cross(a);
-            if n_ab.length_squared() == 0.0
-                || n_bc.length_squared() == 0.0
-                || n_ca.length_squared() == 0.0
-            {
+            let Some(([a, b, c], _)) = directions_and_normals(v, p) else {
                 return $V2::splat(0.5);
-            }
-            let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
-            let alpha = angle_between(n_ab, -n_ca);
-            let beta = angle_between(n_bc, -n_ab);
-            let gamma = angle_between(n_ca, -n_bc);
+            };
             // c′: where the great circle through b and w meets arc a–c.
             let mut cp = b.cross(w).cross(c.cross(a)).normalize_or_zero();
             if cp.dot(a + c) < 0.0 {
@@ -203,7 +193,6 @@ macro_rules! spherical_triangle_routines {
             // u0 = A′/A, the sub-triangle (a, b, c′) over the whole, both by the
             // atan2 formula, which stays accurate for tiny triangles (pbrt-v4 uses
             // the vertex angles here and snaps u0 to 0 within 0.1° of a instead).
-            let _ = (alpha, beta, gamma);
             let u0 = spherical_triangle_area(a, b, cp) / spherical_triangle_area(a, b, c);
             let u1 = (w - b).length_squared() / (cp - b).length_squared();
             let clamp01 = |x: $f| if x.is_nan() { 0.5 } else { x.clamp(0.0, 1.0) };
