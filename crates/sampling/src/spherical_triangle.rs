@@ -96,7 +96,7 @@ macro_rules! spherical_triangle_routines {
         /// The unit directions (a, b, c) from `p` to the vertices of `v` and
         /// the unit normals of the great circles a–b, b–c, c–a, or `None` when
         /// two directions are parallel (a degenerate spherical triangle).
-        #[inline]
+        #[inline(always)]
         fn directions_and_normals(v: [$V3; 3], p: $V3) -> Option<([$V3; 3], [$V3; 3])> {
             let a = (v[0] - p).normalize_or_zero();
             let b = (v[1] - p).normalize_or_zero();
