@@ -304,9 +304,9 @@ enum PointSampling {
     /// a receiver near the triangle's plane ([`PlaneDistance::Near`]). Area
     /// sampling there has unbounded variance: a receiver at height h beside
     /// the triangle weighs its samples by cos θ_x cos θ_y / d², up to ~1/h²
-    /// (measured: the furnace box's NEE mean, whose walls see each other
-    /// edge-on near every corner, was 0.6 % low in the median render and
-    /// 38 % high in one of 64).
+    /// (measured by area: the furnace box's NEE mean, whose walls see each
+    /// other edge-on near every corner, ranged from 1.4 % low to 27 % high
+    /// over 64 renders of 32², 16 spp; by this, ±0.5 %, as MIS).
     SphericalF64 { omega: f64 },
 }
 
@@ -510,6 +510,27 @@ impl LightSampler {
             1.0
         };
         warp_pdf / omega
+    }
+
+    /// Solid-angle density of area sampling on triangle light `light`
+    /// (selected with probability `pmf`) at a point `dist_sq` away, seen at
+    /// |cos θ_y| = `abs_cos_y`: p_ω = p_A · d² / |cos θ_y|
+    /// (dω = |cos θ_y| dA / d²); with power selection p_A is the seed's
+    /// stored p_obj · p_tri / A.
+    #[inline]
+    fn area_sampled_pdf(
+        &self,
+        opts: LightOptions,
+        light: u32,
+        pmf: f32,
+        dist_sq: f32,
+        abs_cos_y: f32,
+    ) -> f32 {
+        let pdf_area = match opts.selection {
+            LightSelection::Power => self.pdf_area[light as usize],
+            LightSelection::Bvh => pmf / self.area[light as usize],
+        };
+        pdf_area * dist_sq / abs_cos_y
     }
 
     /// [`LightSampler::spherical_pdf`] of [`PointSampling::SphericalF64`]:
@@ -779,14 +800,8 @@ impl LightSampler {
             PointSampling::Spherical { omega } => pmf * Self::spherical_pdf(v, sp, wi, omega),
             PointSampling::SphericalF64 { omega } => pmf * Self::spherical_pdf_f64(v, sp, p, omega),
             PointSampling::Area => {
-                let abs_cos_y = wi.dot(n).abs(); // two-sided emitter
-                // p_ω = p_A · d² / |cos θ_y| (dω = |cos θ_y| dA / d²); with power
-                // selection p_A is the seed's stored p_obj · p_tri / A.
-                let pdf_area = match opts.selection {
-                    LightSelection::Power => self.pdf_area[light as usize],
-                    LightSelection::Bvh => pmf / self.area[light as usize],
-                };
-                pdf_area * dist_sq / abs_cos_y
+                // Two-sided emitter: |cos θ_y|.
+                self.area_sampled_pdf(opts, light, pmf, dist_sq, wi.dot(n).abs())
             }
         };
         if !(pdf > 0.0 && pdf.is_finite()) {
@@ -856,12 +871,8 @@ impl LightSampler {
                 pmf * Self::spherical_pdf_f64(v, sp, p_hit, omega)
             }
             PointSampling::Area => {
-                let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
-                let pdf_area = match opts.selection {
-                    LightSelection::Power => self.pdf_area[light as usize],
-                    LightSelection::Bvh => pmf / self.area[light as usize],
-                };
-                pdf_area * dist_sq / abs_cos_y
+                let abs_cos_y = d.dot(n).abs() / dist_sq.sqrt();
+                self.area_sampled_pdf(opts, light, pmf, dist_sq, abs_cos_y)
             }
         };
         if pdf.is_nan() { 0.0 } else { pdf }

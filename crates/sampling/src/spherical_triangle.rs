@@ -215,9 +215,13 @@ fn keep_arc_vertex(_v: [Vec3; 3], _p: Vec3, _b: Vec3, _u_x: f32, cp: Vec3) -> Ve
 /// are nearly parallel, two vertex angles are nearly 0 and one nearly π, and
 /// their f32 rounding (about 1e-7 absolute) is a relative error of about
 /// 1e-7/(h/d) in the construction (h the height above the plane, d the
-/// distance). In f64 the same construction keeps nine more digits: its
-/// relative error is about 1e-16·d/h. The inputs are f32 positions widened
-/// exactly, so both precisions see the same triangle.
+/// distance), then amplified by Arvo's quotient by sin α. In f64, with Arvo's
+/// c′ polished by Newton's method (`refine_arc_vertex`), the samples follow
+/// their density down to 1e-7 of an edge from the plane (chi-square) and the
+/// sample/inverse round trip holds to 1e-9 (lumis-sampling's tests
+/// `spherical_triangle.rs`; in f32 the samples are rejected at 1e-5). The
+/// inputs are f32 positions widened exactly, so both precisions see the
+/// same triangle.
 ///
 /// ```
 /// use glam::{DVec2, DVec3};
