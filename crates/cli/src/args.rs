@@ -266,7 +266,7 @@ pub struct RenderArgs {
 
     /// Environment light: constant radiance R,G,B or an equirectangular
     /// .exr/.hdr map of linear radiance (Blender's mapping; replaces a
-    /// manifest's [environment]).
+    /// manifest's `[environment]`).
     #[arg(long, value_name = "R,G,B|FILE", value_parser = lumis_scene::EnvOptions::parse_source)]
     pub env: Option<lumis_scene::EnvSource>,
 

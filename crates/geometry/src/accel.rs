@@ -368,7 +368,7 @@ impl Accel {
     /// box array (32 B/tri) alive through PLOC and none of the per-thread
     /// `(index, &node, &id)` chunks (24 B/tri) obvhs's own leaf setup collects,
     /// which stayed resident in malloc's thread arenas until the end of the
-    /// build. The pre-split sees only its candidates ([`pre_split`]). The
+    /// build. The pre-split sees only its candidates (`pre_split`). The
     /// binary tree goes before the leaf data is copied, and the leaf data is
     /// read from the mesh.
     ///

@@ -3,7 +3,7 @@
 //! structure-of-arrays, plus direct child references (obvhs stays the
 //! builder; the layout and the traversal are ours).
 //!
-//! One [`Node8`] (96 bytes, two cache lines) holds the boxes of its (up to)
+//! One `Node8` (96 bytes, two cache lines) holds the boxes of its (up to)
 //! eight children as six arrays of eight bytes (`min x, min y, min z, max x,
 //! max y, max z`); child `i`'s plane on axis `a` is `p[a] + 2^e[a] · q` with
 //! the node's origin `p` and power-of-two scale `2^e`. A ray is tested against

@@ -890,7 +890,7 @@ impl LightBvh {
     /// of triangles over the whole sphere.
     ///
     /// Exactness: `u_reuse` is first spread over its 2^-23 cell by 53 bits
-    /// from the hashed stream ([`dithered_unit`]), so the coordinate is
+    /// from the hashed stream (`dithered_unit`), so the coordinate is
     /// uniform to f64 precision. Each decision (left with probability q) is
     /// `u < q`, after which `u` is rescaled in f64 to [0, 1) again: its
     /// resolution after a path of probability P is 2^-53/P, so a decision is

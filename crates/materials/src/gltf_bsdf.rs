@@ -10,7 +10,7 @@
 //!   with F0 = c (a perfect mirror, a Dirac delta, where α < [`MIRROR_ALPHA`]);
 //! * f_spec = F_s(F0, F90; wo·wm) D G2 / (4 cosθo cosθi), the dielectric's
 //!   specular layer, F0 = min(((η−1)/(η+1))² · specularColor, 1) · specular,
-//!   F90 = specular (`KHR_materials_specular`); α clamped to [`MIN_ALPHA`];
+//!   F90 = specular (`KHR_materials_specular`); α clamped to [`crate::MIN_ALPHA`];
 //! * f_base = c/π · (1 − E(μo)) (1 − E(μi)) / (1 − E_avg): the Lambertian base
 //!   under the layer, E the layer's directional albedo and E_avg its
 //!   hemispherical average ([`crate::albedo`]; Kulla & Conty 2017). Its albedo

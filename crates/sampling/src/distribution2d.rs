@@ -93,7 +93,7 @@ impl Distribution1D {
         &self.func
     }
 
-    /// Probability mass of bin `i` (cdf[i+1] − cdf[i]); 0 out of range.
+    /// Probability mass of bin `i` (`cdf[i+1] − cdf[i]`); 0 out of range.
     #[inline]
     pub fn bin_mass(&self, i: usize) -> f32 {
         if i + 1 < self.cdf.len() {

@@ -8,9 +8,9 @@
 //! Densities:
 //! - [`sample_spherical_triangle`]: uniform in solid angle, p(ω) = 1/Ω with
 //!   Ω the solid angle of the triangle ([`spherical_triangle_area`]).
-//! - [`sample_bilinear`]: on [0,1]², p(x, y) = 4·bilerp(w; x, y) / Σw.
+//! - [`sample_bilinear`]: on \[0,1\]², p(x, y) = 4·bilerp(w; x, y) / Σw.
 //! - Composed (warp first, then the spherical map), p(ω) =
-//!   bilinear_pdf(u) / Ω with u = [`invert_spherical_triangle_sample`](ω):
+//!   bilinear_pdf(u) / Ω with u = [`invert_spherical_triangle_sample`]\(ω\):
 //!   the spherical map has constant Jacobian Ω from the square.
 //!
 //! The spherical routines exist in f32 (here) and in f64 ([`in_f64`], for
@@ -179,7 +179,7 @@ macro_rules! spherical_triangle_routines {
 
         /// The sample `u` for which [`sample_spherical_triangle`] returns the
         /// direction `w` (unit, towards a point of triangle `v` from `p`); pbrt-v4
-        /// `InvertSphericalTriangleSample`. Clamped to [0,1]²; (0.5, 0.5) for
+        /// `InvertSphericalTriangleSample`. Clamped to \[0,1\]²; (0.5, 0.5) for
         /// degenerate configurations.
         pub fn invert_spherical_triangle_sample(v: [$V3; 3], p: $V3, w: $V3) -> $V2 {
             let Some(([a, b, c], _)) = directions_and_normals(v, p) else {
@@ -309,7 +309,7 @@ pub fn sample_linear(u: f32, a: f32, b: f32) -> f32 {
     x.min(ONE_MINUS_EPSILON)
 }
 
-/// Density of [`sample_linear`]: 2·lerp(x, a, b)/(a + b) on [0,1], 0 outside.
+/// Density of [`sample_linear`]: 2·lerp(x, a, b)/(a + b) on \[0,1\], 0 outside.
 #[inline]
 pub fn linear_pdf(x: f32, a: f32, b: f32) -> f32 {
     if !(0.0..=1.0).contains(&x) {
@@ -338,7 +338,7 @@ pub fn sample_bilinear(u: Vec2, w: [f32; 4]) -> Vec2 {
     Vec2::new(x, y)
 }
 
-/// Density of [`sample_bilinear`]: 4·bilerp(w; p)/Σw on [0,1]², 0 outside
+/// Density of [`sample_bilinear`]: 4·bilerp(w; p)/Σw on \[0,1\]², 0 outside
 /// (1 for all-zero weights: then the warp is the identity).
 #[inline]
 pub fn bilinear_pdf(p: Vec2, w: [f32; 4]) -> f32 {
