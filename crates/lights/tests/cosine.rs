@@ -166,6 +166,35 @@ fn z_critical(tests: usize) -> f64 {
     )
 }
 
+/// z-tests of the first `exact.len()` means of [`light_sample_moments`]
+/// against their exact values. The standard error is floored at 1e-6 of the
+/// value (the nearly zero-variance estimates, g = cos θ under cosine
+/// sampling, differ from f64 by f32 rounding only) and at `abs_floor`.
+fn assert_means_match<const K: usize>(
+    k: usize,
+    sums: &[f64; K],
+    sq: &[f64; K],
+    n: usize,
+    exact: &[f64],
+    z_crit: f64,
+    abs_floor: f64,
+) {
+    for (j, &want) in exact.iter().enumerate() {
+        let mean = sums[j] / n as f64;
+        let var = (sq[j] / n as f64 - mean * mean).max(0.0);
+        let se = (var / n as f64)
+            .sqrt()
+            .max(1e-6 * want.abs())
+            .max(abs_floor);
+        let z = (mean - want) / se;
+        println!("receiver {k}, g{j}: {mean:.6e} vs {want:.6e} (z = {z:.2})");
+        assert!(
+            z.abs() < z_crit,
+            "receiver {k}, g{j}: {mean} vs {want} (z = {z})"
+        );
+    }
+}
+
 /// `n` light samples from `sp`: for each test function g_j (of the sampled
 /// direction) the sum and the sum of squares of g_j(ω)/p(ω) (a failed
 /// sample counts as 0), and the largest relative difference between a
@@ -241,23 +270,7 @@ fn cosine_sampled_lamp_integrates_exactly() {
         });
         assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");
         let exact = [omega, vec_irr[0], vec_irr[1], vec_irr[2]];
-        for j in 0..4 {
-            let mean = sums[j] / n as f64;
-            let var = (sq[j] / n as f64 - mean * mean).max(0.0);
-            // A floor under the standard error for the nearly zero-variance
-            // estimates (g = cos θ under cosine sampling): f32 rounding.
-            let se = (var / n as f64).sqrt().max(1e-6 * exact[j].abs()).max(1e-9);
-            let z = (mean - exact[j]) / se;
-            println!(
-                "receiver {k}, g{j}: {mean:.5} vs {:.5} (z = {z:.2})",
-                exact[j]
-            );
-            assert!(
-                z.abs() < z_crit,
-                "receiver {k}, g{j}: {mean} vs {} (z = {z})",
-                exact[j]
-            );
-        }
+        assert_means_match(k, &sums, &sq, n, &exact, z_crit, 1e-9);
     }
 }
 
@@ -364,24 +377,7 @@ fn near_plane_light_samples_are_unbiased_and_tame() {
         });
         assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");
         let exact = [omega, vec_irr[0], vec_irr[1], vec_irr[2]];
-        for j in 0..4 {
-            let mean = sums[j] / n as f64;
-            let var = (sq[j] / n as f64 - mean * mean).max(0.0);
-            let se = (var / n as f64)
-                .sqrt()
-                .max(1e-6 * exact[j].abs())
-                .max(1e-12);
-            let z = (mean - exact[j]) / se;
-            println!(
-                "receiver {k}, g{j}: {mean:.6e} vs {:.6e} (z = {z:.2})",
-                exact[j]
-            );
-            assert!(
-                z.abs() < z_crit,
-                "receiver {k}, g{j}: {mean} vs {} (z = {z})",
-                exact[j]
-            );
-        }
+        assert_means_match(k, &sums, &sq, n, &exact, z_crit, 1e-12);
         let mean = sums[4] / n as f64;
         let rel_sd = ((sq[4] / n as f64 - mean * mean).max(0.0)).sqrt() / mean;
         println!("receiver {k} ({p}, n {ns}): irradiance relative sd {rel_sd:.3}");
