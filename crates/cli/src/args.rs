@@ -68,9 +68,10 @@ Examples:
 
 const DIFF_AFTER_HELP: &str = "\
 Metrics over all pixels and the three channels (b = the reference B):
-  MSE       mean (a - b)^2
-  relMSE    mean (a - b)^2 / (b^2 + 0.01)
-  mean abs  mean |a - b|;  max abs  max |a - b|
+  MSE          mean (a - b)^2
+  relMSE       mean (a - b)^2 / (b^2 + 0.01)
+  relMSE trim  relMSE without the worst 0.1 % of pixels (what cargo xtask render checks)
+  mean abs     mean |a - b|;  max abs  max |a - b|
 Pixels where either image is NaN or infinite are counted and left out.
 
 Examples:

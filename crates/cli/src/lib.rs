@@ -213,6 +213,11 @@ pub struct DiffStats {
     /// Relative MSE, mean of (a − b)² / (b² + 0.01), b the reference; the
     /// 0.01 keeps dark reference pixels from dominating (Rousselle et al. 2011).
     pub rel_mse: f64,
+    /// relMSE without the worst [`DIFF_TRIM_FRACTION`] of the pixels (those
+    /// with the largest relative squared error), as `cargo xtask render`'s
+    /// checks measure it: a few fireflies decide the untrimmed number of a
+    /// heavy-tailed estimator, the trimmed one follows the bulk of the image.
+    pub rel_mse_trimmed: f64,
     /// Mean absolute error, mean of |a − b|.
     pub mean_abs: f64,
     /// Largest absolute channel difference.
@@ -227,6 +232,10 @@ pub struct DiffStats {
     /// Pixels compared (width × height).
     pub pixels: u64,
 }
+
+/// Share of the compared pixels [`DiffStats::rel_mse_trimmed`] leaves out
+/// (0.1 %, rounded down: one pixel in 1000).
+pub const DIFF_TRIM_FRACTION: f64 = 0.001;
 
 /// Compares test image `a` with reference `b` (see [`DiffStats`]). The sizes
 /// must match.
@@ -246,6 +255,8 @@ pub fn diff(a: &Image, b: &Image) -> Result<DiffStats> {
         ..DiffStats::default()
     };
     let (mut sum_sq, mut sum_rel, mut sum_abs, mut n) = (0.0f64, 0.0f64, 0.0f64, 0u64);
+    // Each compared pixel's relative squared error summed over its channels.
+    let mut per_pixel = Vec::with_capacity(a.pixels.len());
     for (pa, pb) in a.pixels.iter().zip(&b.pixels) {
         let (fa, fb) = (pa.is_finite(), pb.is_finite());
         if !(fa && fb) {
@@ -254,15 +265,23 @@ pub fn diff(a: &Image, b: &Image) -> Result<DiffStats> {
             s.non_finite_b += u64::from(!fb);
             continue;
         }
+        let mut pixel_rel = 0.0f64;
         for (ca, cb) in pa.to_array().into_iter().zip(pb.to_array()) {
             let (ca, cb) = (f64::from(ca), f64::from(cb));
             let d = ca - cb;
             sum_sq += d * d;
-            sum_rel += d * d / (cb * cb + 0.01);
+            pixel_rel += d * d / (cb * cb + 0.01);
             sum_abs += d.abs();
             s.max_abs = s.max_abs.max(d.abs());
             n += 1;
         }
+        sum_rel += pixel_rel;
+        per_pixel.push(pixel_rel);
+    }
+    per_pixel.sort_unstable_by(f64::total_cmp);
+    let keep = per_pixel.len() - (per_pixel.len() as f64 * DIFF_TRIM_FRACTION) as usize;
+    if keep > 0 {
+        s.rel_mse_trimmed = per_pixel[..keep].iter().sum::<f64>() / (keep * 3) as f64;
     }
     if n > 0 {
         let n = n as f64;
@@ -501,7 +520,27 @@ mod tests {
         assert!((s.max_abs - 0.5).abs() < 1e-12);
         let rel = (0.25 / 0.01 + 0.25 / 1.01) / 2.0;
         assert!((s.rel_mse - rel).abs() < 1e-9, "{} vs {rel}", s.rel_mse);
+        // Fewer than 1000 pixels: nothing is trimmed.
+        assert_eq!(s.rel_mse_trimmed.to_bits(), s.rel_mse.to_bits());
         assert_eq!(s.pixels, 2);
+    }
+
+    #[test]
+    fn diff_trims_the_worst_tenth_of_a_percent() {
+        // 2000 pixels off by 0.1 and two fireflies off by 100: the two are
+        // the 0.1 % trimmed, and the trimmed relMSE is the bulk's.
+        let b = img(2002, 1, |_, _| Vec3::ONE);
+        let a = img(2002, 1, |x, _| {
+            Vec3::splat(if x % 1000 == 7 { 101.0 } else { 1.1 })
+        });
+        let s = diff(&a, &b).unwrap();
+        let bulk = 0.01 / 1.01;
+        assert!(
+            (s.rel_mse_trimmed / bulk - 1.0).abs() < 1e-5,
+            "{}",
+            s.rel_mse_trimmed
+        );
+        assert!(s.rel_mse > 5.0, "{}", s.rel_mse);
     }
 
     #[test]

@@ -142,6 +142,7 @@ fn diff(a: &DiffArgs) -> Result<Outcome> {
             "height": img_a.height,
             "mse": s.mse,
             "rel_mse": s.rel_mse,
+            "rel_mse_trimmed": s.rel_mse_trimmed,
             "mean_abs": s.mean_abs,
             "max_abs": s.max_abs,
             "non_finite": s.non_finite,
@@ -154,6 +155,7 @@ fn diff(a: &DiffArgs) -> Result<Outcome> {
             "{} vs reference {} ({}x{})\n\
              MSE          {:.6e}\n\
              relMSE       {:.6e}\n\
+             relMSE trim  {:.6e} (worst 0.1 % of pixels left out)\n\
              mean abs     {:.6e}\n\
              max abs      {:.6e}\n\
              non-finite   {} pixels ({} in A, {} in B)\n",
@@ -163,6 +165,7 @@ fn diff(a: &DiffArgs) -> Result<Outcome> {
             img_a.height,
             s.mse,
             s.rel_mse,
+            s.rel_mse_trimmed,
             s.mean_abs,
             s.max_abs,
             s.non_finite,
