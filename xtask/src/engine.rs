@@ -194,6 +194,7 @@ pub fn render_one(scene: &Scene, job: Job, budget: Budget) -> Result<Rendered> {
         light: job.variant.light,
         sampler: job.variant.sampler,
         rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
+        rr_threshold: lumis_integrators::DEFAULT_RR_THRESHOLD,
     };
     let cancel = AtomicBool::new(false);
     let r = render(scene, &settings, budget, &cancel, |_| {})

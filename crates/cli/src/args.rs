@@ -226,6 +226,15 @@ pub struct RenderArgs {
           value_parser = clap::value_parser!(u32).range(1..=lumis_integrators::SAFETY_DEPTH_CAP as i64))]
     pub rr_depth: u32,
 
+    /// Russian roulette's throughput threshold T in (0, 1]: a path survives
+    /// a vertex with probability min(1, max(throughput)/T), so only paths
+    /// whose throughput fell below T are at risk. 1 is the classic rule
+    /// (pbrt-v4, Mitsuba 3: give `--rr-depth 5 --rr-threshold 1` to match
+    /// Mitsuba's noise sample for sample).
+    #[arg(long, value_name = "T", default_value_t = lumis_integrators::DEFAULT_RR_THRESHOLD,
+          value_parser = parse_rr_threshold)]
+    pub rr_threshold: f32,
+
     /// Seed of all random streams; the image is a pure function of the scene,
     /// the settings and the seed (not of --threads).
     #[arg(long, value_name = "S", default_value_t = 0)]
@@ -396,6 +405,15 @@ fn parse_seconds(s: &str) -> Result<f64, String> {
 
 fn parse_ray_budget(s: &str) -> Result<f64, String> {
     parse_positive(s, "the ray budget", 1e12)
+}
+
+fn parse_rr_threshold(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(t) if t > 0.0 && t <= 1.0 => Ok(t),
+        _ => Err(format!(
+            "'{s}' is not a roulette threshold (a number in (0, 1])"
+        )),
+    }
 }
 
 fn parse_depth(s: &str) -> Result<u32, String> {

@@ -66,6 +66,8 @@ struct Stats {
     max_depth: Option<u32>,
     /// `--rr-depth`: the segment whose vertex starts Russian roulette.
     rr_depth: u32,
+    /// `--rr-threshold`: the throughput below which roulette plays.
+    rr_threshold: f32,
     /// "spp", "time" or "ray-budget".
     budget: &'static str,
     budget_value: f64,
@@ -337,6 +339,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
         },
         sampler: a.sampler.into(),
         rr_depth: a.rr_depth,
+        rr_threshold: a.rr_threshold,
     };
     let (budget, budget_name, budget_value) = budget_of(a, &scene);
     let plan = crate::resume::plan(a, &scene, &settings, budget, &output)?;
@@ -425,6 +428,7 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
             threads: used_threads,
             max_depth: (max_depth != UNBOUNDED_DEPTH).then_some(max_depth),
             rr_depth: settings.rr_depth,
+            rr_threshold: settings.rr_threshold,
             budget: budget_name,
             budget_value,
             scene: a.scene.display().to_string(),

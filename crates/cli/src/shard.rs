@@ -47,6 +47,7 @@ pub fn normalised_args(a: &RenderArgs) -> RenderArgs {
     n.height = None;
     n.max_depth = None;
     n.rr_depth = 0;
+    n.rr_threshold = 0.0;
     n.seed = 0;
     n.camera = None;
     n.look_from = None;

@@ -418,6 +418,7 @@ fn stats_json_has_the_documented_keys() {
     assert_eq!(v["threads"], 2);
     assert_eq!(v["max_depth"], 5);
     assert_eq!(v["rr_depth"], 3);
+    assert_eq!(v["rr_threshold"], 0.5);
     assert_eq!(v["scene"], scene.as_str());
     assert_eq!(v["interrupted"], false);
     assert_eq!(v["rays_camera"], 32 * 24 * 3);
@@ -474,9 +475,10 @@ fn ray_budget_and_time_budget() {
     assert!(v["seconds"].as_f64().unwrap() >= 0.2);
 }
 
-/// `--rr-depth` changes the image (where roulette starts), and roulette
-/// from the first hit with a depth cap of 1 cannot: paths of one segment
-/// never reach a roulette.
+/// `--rr-depth` and `--rr-threshold` change the image (where roulette
+/// starts, and which throughput it spares), and roulette from the first hit
+/// with a depth cap of 1 cannot: paths of one segment never reach a
+/// roulette.
 #[test]
 fn rr_depth_is_where_roulette_starts() {
     let d = TempDir::new("rr_depth");
@@ -489,11 +491,17 @@ fn rr_depth_is_where_roulette_starts() {
         lumis_cli::read_exr(Path::new(&out)).unwrap()
     };
     let default = run("default.exr", &[]);
-    let three = run("three.exr", &["--rr-depth", "3"]);
-    let one = run("one.exr", &["--rr-depth", "1"]);
+    let explicit = run(
+        "explicit.exr",
+        &["--rr-depth", "3", "--rr-threshold", "0.5"],
+    );
+    // The classic rule from the first and from the third vertex.
+    let classic_one = run("c1.exr", &["--rr-depth", "1", "--rr-threshold", "1"]);
+    let classic_three = run("c3.exr", &["--rr-depth", "3", "--rr-threshold", "1"]);
     let late = run("late.exr", &["--rr-depth", "6"]);
-    assert_eq!(lumis_cli::diff(&default, &three).unwrap().mse, 0.0);
-    assert!(lumis_cli::diff(&default, &one).unwrap().mse > 0.0);
+    assert_eq!(lumis_cli::diff(&default, &explicit).unwrap().mse, 0.0);
+    assert!(lumis_cli::diff(&classic_one, &classic_three).unwrap().mse > 0.0);
+    assert!(lumis_cli::diff(&default, &classic_three).unwrap().mse > 0.0);
     assert!(lumis_cli::diff(&default, &late).unwrap().mse > 0.0);
     let direct = |name: &str, rr: &str| {
         let out = d.s(name);
@@ -1000,6 +1008,9 @@ fn bad_numbers_are_usage_errors() {
         ["--max-depth", "0"],
         ["--rr-depth", "0"],
         ["--rr-depth", "-1"],
+        ["--rr-threshold", "0"],
+        ["--rr-threshold", "1.5"],
+        ["--rr-threshold", "nan"],
         ["--threads", "0"],
         ["--seed", "-1"],
         ["--exposure", "nan"],

@@ -26,6 +26,7 @@ fn settings(kind: IntegratorKind) -> RenderSettings {
         light: Default::default(),
         sampler: Default::default(),
         rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
+        rr_threshold: lumis_integrators::DEFAULT_RR_THRESHOLD,
     }
 }
 

@@ -36,8 +36,8 @@ pub use render::{
 #[cfg(feature = "bias-injection")]
 pub use settings::Bias;
 pub use settings::{
-    Budget, DEFAULT_RR_DEPTH, IntegratorKind, ParseIntegratorError, RenderSettings,
-    SAFETY_DEPTH_CAP, UNBOUNDED_DEPTH,
+    Budget, DEFAULT_RR_DEPTH, DEFAULT_RR_THRESHOLD, IntegratorKind, ParseIntegratorError,
+    RenderSettings, SAFETY_DEPTH_CAP, UNBOUNDED_DEPTH,
 };
 pub use stats::RayCounts;
 

@@ -51,6 +51,8 @@ pub(crate) struct PathParams {
     /// Russian roulette starts on the vertex that ends this segment
     /// (`RenderSettings::rr_depth`).
     pub rr_depth: u32,
+    /// Russian roulette's throughput threshold (`RenderSettings::rr_threshold`).
+    pub rr_threshold: f32,
     #[cfg(feature = "bias-injection")]
     pub bias: Bias,
     /// Profiling only: trace every ray twice, so that the time difference is
@@ -286,9 +288,10 @@ pub(crate) fn radiance(
         prev_pdf = bs.pdf;
         prev_sp = sp;
 
-        // --- Russian roulette (survival q = min(1, max(β·η_scale)), β /= q).
+        // --- Russian roulette (survival q = min(1, max(β·η_scale) / T), β /= q;
+        // T = `rr_threshold`, 1 the classic rule: see `DEFAULT_RR_THRESHOLD`).
         if segment >= params.rr_depth {
-            let q = (beta * eta_scale).max_element().min(1.0);
+            let q = ((beta * eta_scale).max_element() / params.rr_threshold).min(1.0);
             if q < 1.0 {
                 if !(u_rr < q) {
                     break; // also catches q = 0

@@ -32,6 +32,10 @@ pub enum RenderError {
         /// Requested height.
         height: u32,
     },
+    /// `rr_threshold` is not in (0, 1] (or is NaN): at `T` ≤ 0 the survival
+    /// probability `max(β)/T` would end every path or none.
+    #[error("Russian roulette threshold {0} is not in (0, 1]")]
+    RrThreshold(String),
     /// More than [`MAX_PIXELS`] pixels.
     #[error(
         "image size {width}x{height} is too large (at most {} pixels)",
@@ -193,6 +197,9 @@ impl<'s> Renderer<'s> {
         if width as u64 * height as u64 > MAX_PIXELS {
             return Err(RenderError::TooLarge { width, height });
         }
+        if !(settings.rr_threshold > 0.0 && settings.rr_threshold <= 1.0) {
+            return Err(RenderError::RrThreshold(settings.rr_threshold.to_string()));
+        }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(settings.threads)
             .thread_name(|i| format!("lumis-render-{i}"))
@@ -222,6 +229,7 @@ impl<'s> Renderer<'s> {
                 max_depth: settings.max_depth.min(SAFETY_DEPTH_CAP),
                 light: settings.light,
                 rr_depth: settings.rr_depth,
+                rr_threshold: settings.rr_threshold,
                 #[cfg(feature = "bias-injection")]
                 bias: Bias::None,
                 #[cfg(feature = "bias-injection")]

@@ -20,17 +20,40 @@ pub const UNBOUNDED_DEPTH: u32 = u32::MAX;
 pub const SAFETY_DEPTH_CAP: u32 = 65_536;
 
 /// Default [`RenderSettings::rr_depth`]: Russian roulette from the third
-/// vertex on (Mitsuba 3's path tracer starts at 5).
-///
-/// Measured on the generated scenes (256², 64 spp, depth 8, MIS, Sobol,
-/// 4 seeds each; cost = relMSE × rays traced, relative to a start at 3):
-/// starting at 5 costs 0.87× on the small-light Cornell box and 0.85× under
-/// the huge lamp, where deep paths still carry light that early roulette
-/// makes noisy, but 1.07× on Veach's scene and 1.10× with 300 lights, where
-/// they carry almost none and cost full price. No start wins everywhere, so
-/// the default stays 3; `--rr-depth 5` matches Mitsuba for side-by-side
-/// comparisons.
+/// vertex on, under the [`DEFAULT_RR_THRESHOLD`] rule (Mitsuba 3 starts at 5).
 pub const DEFAULT_RR_DEPTH: u32 = 3;
+
+/// Default [`RenderSettings::rr_threshold`] `T`: a path survives a vertex
+/// with probability `q = min(1, max(β·η²) / T)` (β the throughput, η² the
+/// refractions' radiance scaling undone, as pbrt-v4's `etaScale`), and a
+/// survivor's β is divided by `q`. So only a path whose throughput has
+/// fallen below `T` is at risk, and a survivor continues with throughput
+/// `T`. `T` = 1 is the classic rule (pbrt-v4, Mitsuba 3), lumis's before.
+///
+/// The classic rule roulettes a path as soon as its throughput dips below
+/// 1, which in a closed room is at every bounce, although each bounce still
+/// carries a good share of the image. Measured on the eight generated scenes
+/// (128², 64 spp, depth 8, MIS, Sobol, seeds 1–6, against the committed
+/// references; cost = trimmed relMSE × rays traced, relative to the classic
+/// rule from the third vertex), `T` = ½ from the third vertex costs 0.74× on
+/// the default scene, 0.79× on the small-light box, 0.85× on the glass box,
+/// 0.87× under the huge lamp, 0.90× on the large light, 0.97–0.99× under
+/// the sun and with 300 lights and 1.00× on Veach's scene: 0.88× on average,
+/// no scene more.
+///
+/// Starting earlier pays more where the camera sees dark surfaces (from the
+/// first hit: 0.66× on Veach's scene, 0.84× on average), but it roulettes
+/// the two-segment paths by which BSDF sampling finds a light, whose rare
+/// hits on a small light then weigh up to `T/β` times more: on Veach's
+/// scene the BSDF estimator's untrimmed relMSE rose 1.6× at equal samples,
+/// and the render check's bias test on it rejected 6 and 10 of 64 blocks
+/// (starts 1 and 2) where the third vertex gives 5, as the classic rule
+/// does (the bound is 5: that check is already at its edge there). Other thresholds from the
+/// first hit: `T` = 0.35, 0.83× on average but 1.03× with 300 lights; ¼,
+/// 0.85× (1.08×); 0.7, 0.90× (1.14× under the huge lamp). The classic rule
+/// from the fifth vertex (Mitsuba's) costs 1.00× on average and up to 1.25×
+/// (the glass box).
+pub const DEFAULT_RR_THRESHOLD: f32 = 0.5;
 
 /// The estimator: which strategy completes a path.
 ///
@@ -126,11 +149,17 @@ pub struct RenderSettings {
     /// `max_depth` turns it off for bounded paths (0 acts as 1). Default
     /// [`DEFAULT_RR_DEPTH`]. It changes the noise, not the expected image.
     pub rr_depth: u32,
+    /// Russian roulette's throughput threshold `T` in (0, 1]: survival
+    /// probability `min(1, max(β·η²) / T)` (see [`DEFAULT_RR_THRESHOLD`]);
+    /// 1 is the classic rule. `rr_depth` 5 with `rr_threshold` 1 is Mitsuba
+    /// 3's roulette (but for its 0.95 cap on survival). It changes the
+    /// noise, not the expected image.
+    pub rr_threshold: f32,
 }
 
 impl Default for RenderSettings {
     /// MIS, 512×512, `max_depth` 8, seed 0, all cores, Sobol sampler,
-    /// roulette from the third vertex.
+    /// roulette from the third vertex below throughput ½.
     fn default() -> Self {
         Self {
             integrator: IntegratorKind::Mis,
@@ -142,6 +171,7 @@ impl Default for RenderSettings {
             light: LightOptions::default(),
             sampler: SamplerKind::Sobol,
             rr_depth: DEFAULT_RR_DEPTH,
+            rr_threshold: DEFAULT_RR_THRESHOLD,
         }
     }
 }

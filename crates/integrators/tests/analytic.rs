@@ -11,7 +11,9 @@ mod common;
 use common::*;
 use glam::{Mat4, Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
-use lumis_integrators::{DEFAULT_RR_DEPTH, Image, IntegratorKind, RenderSettings, UNBOUNDED_DEPTH};
+use lumis_integrators::{
+    DEFAULT_RR_DEPTH, DEFAULT_RR_THRESHOLD, Image, IntegratorKind, RenderSettings, UNBOUNDED_DEPTH,
+};
 use lumis_materials::{Bsdf, Material, Rgb};
 use lumis_scene::{Camera, Scene};
 
@@ -60,9 +62,11 @@ fn furnace_sphere(albedo: f32, le: f32, inward: bool, shading_normals: bool, sub
 
 /// Furnace: inside a closed diffuse enclosure of albedo ρ whose walls all
 /// emit L_e, the radiance is L_e·Σρᵏ = L_e/(1 − ρ) in every direction
-/// (unbounded depth, Russian roulette), wherever roulette starts: from the
-/// first hit (`rr_depth` 1, where every path is at stake and a wrong
-/// survival weight shows at once), the default, and the sixth vertex.
+/// (unbounded depth, Russian roulette), wherever roulette starts and
+/// whatever throughput it spares: the classic rule from the first hit
+/// (`rr_depth` 1, threshold 1, where every path is at stake and a wrong
+/// survival weight shows at once), the default (from the third vertex below
+/// throughput ½), and from the sixth vertex below 0.3.
 #[test]
 fn furnace_radiance_is_le_over_one_minus_albedo() {
     let (rho, le) = (0.6f32, 0.8f32);
@@ -80,14 +84,17 @@ fn furnace_radiance_is_le_over_one_minus_albedo() {
     ];
     for (name, scene) in &scenes {
         for kind in IntegratorKind::ALL {
-            for rr_depth in [1, DEFAULT_RR_DEPTH, 6] {
+            for (rr_depth, rr_threshold) in
+                [(1, 1.0), (DEFAULT_RR_DEPTH, DEFAULT_RR_THRESHOLD), (6, 0.3)]
+            {
                 let s = RenderSettings {
                     rr_depth,
+                    rr_threshold,
                     ..settings(kind, 32, UNBOUNDED_DEPTH, 11)
                 };
                 let img = render_spp(scene, s, 16);
                 check(
-                    &format!("furnace {name} {kind} rr_depth {rr_depth}"),
+                    &format!("furnace {name} {kind} rr_depth {rr_depth} threshold {rr_threshold}"),
                     &img,
                     expected,
                     1e-4,

@@ -40,6 +40,16 @@ fn bad_sizes_are_typed_errors() {
         Renderer::new(&scene, s),
         Err(RenderError::ZeroSize { .. })
     ));
+    for rr_threshold in [0.0, -0.5, 1.5, f32::NAN] {
+        let s = RenderSettings {
+            rr_threshold,
+            ..RenderSettings::default()
+        };
+        assert!(matches!(
+            Renderer::new(&scene, s),
+            Err(RenderError::RrThreshold(_))
+        ));
+    }
     let s = RenderSettings {
         width: 100_000,
         height: 100_000,

@@ -30,7 +30,7 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 const SIZE: u32 = 16;
 const BLOCK: u32 = 4;
 const RUNS: u64 = 24;
-const SPP: u32 = 8;
+const SPP: u32 = 16;
 const DEPTH: u32 = 5;
 /// Family-wise level of the whole file.
 const ALPHA: f64 = 1e-3;
@@ -110,6 +110,7 @@ fn a_5_percent_error_is_rejected() {
     let reference = stats(&base, kind, 5000);
     let st = stats(&scaled(&base, 1e5), kind, 5100);
     let t = max_block_t(&st, &reference, 1.05).0;
+    println!("5 % brighter: max |t| {t:.2} (critical {crit:.2})");
     assert!(t >= crit, "a 5 % error was not rejected: |t| {t} < {crit}");
 }
 

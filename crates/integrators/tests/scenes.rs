@@ -76,6 +76,7 @@ fn all_scenes_render_finite() {
                 light: Default::default(),
                 sampler: Default::default(),
                 rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
+                rr_threshold: lumis_integrators::DEFAULT_RR_THRESHOLD,
             };
             let img = render_spp(&scene, s, 2);
             assert_finite(&img, &format!("{} {kind}", path.display()));

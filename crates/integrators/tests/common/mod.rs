@@ -224,6 +224,7 @@ pub fn settings(kind: IntegratorKind, size: u32, max_depth: u32, seed: u64) -> R
         light: Default::default(),
         sampler: Default::default(),
         rr_depth: lumis_integrators::DEFAULT_RR_DEPTH,
+        rr_threshold: lumis_integrators::DEFAULT_RR_THRESHOLD,
     }
 }
 
