@@ -43,8 +43,8 @@ pub const DEFAULT_RR_DEPTH: u32 = 3;
 ///
 /// Starting earlier pays more where the camera sees dark surfaces (from the
 /// first hit: 0.66× on Veach's scene, 0.84× on average), but it roulettes
-/// the two-segment paths by which BSDF sampling finds a light, whose rare
-/// hits on a small light then weigh up to `T/β` times more: on Veach's
+/// the short paths by which BSDF sampling finds a light, whose rare hits on
+/// a small light then weigh up to `T/β` times more: on Veach's
 /// scene the BSDF estimator's untrimmed relMSE rose 1.6× at equal samples,
 /// and the render check's bias test on it rejected 6 and 10 of 64 blocks
 /// (starts 1 and 2) where the third vertex gives 5, as the classic rule
