@@ -15,18 +15,11 @@ pub const REL_EPS: f64 = 1e-2;
 pub struct Errors {
     pub mse: f64,
     pub rel_mse: f64,
-    /// relMSE without the [`TRIM_FRACTION`] worst pixels: the checks' metric.
+    /// relMSE without the [`lumis_integrators::TRIM_FRACTION`] worst pixels:
+    /// the checks' metric.
     pub rel_mse_trimmed: f64,
     pub mae: f64,
 }
-
-/// Share of pixels (the largest relative squared errors) the trimmed relMSE
-/// leaves out, as is usual in rendering papers (e.g. Müller et al. 2017 drop
-/// 0.01–0.1 %). Fireflies of a path tracer have heavy tails (where the
-/// variance is infinite, relMSE need not fall like 1/budget at all); a few
-/// pixels then decide the untrimmed number, which makes a check on it a
-/// lottery. Trimming keeps the checks about the bulk of the image.
-pub const TRIM_FRACTION: f64 = 0.001;
 
 /// MSE, relMSE and mean absolute error of `img` against `reference`.
 pub fn errors(img: &Img, reference: &Img) -> Errors {
@@ -46,9 +39,7 @@ pub fn errors(img: &Img, reference: &Img) -> Errors {
         per_pixel.push(rse - before);
     }
     let n = (img.pixels.len() * 3).max(1) as f64;
-    per_pixel.sort_by(|a, b| a.total_cmp(b));
-    let keep = per_pixel.len() - (per_pixel.len() as f64 * TRIM_FRACTION).floor() as usize;
-    let trimmed = per_pixel[..keep].iter().sum::<f64>() / (keep * 3).max(1) as f64;
+    let trimmed = lumis_integrators::trimmed_mean(&mut per_pixel, 3);
     Errors {
         mse: se / n,
         rel_mse: rse / n,

@@ -213,10 +213,11 @@ pub struct DiffStats {
     /// Relative MSE, mean of (a − b)² / (b² + 0.01), b the reference; the
     /// 0.01 keeps dark reference pixels from dominating (Rousselle et al. 2011).
     pub rel_mse: f64,
-    /// relMSE without the worst [`DIFF_TRIM_FRACTION`] of the pixels (those
-    /// with the largest relative squared error), as `cargo xtask render`'s
-    /// checks measure it: a few fireflies decide the untrimmed number of a
-    /// heavy-tailed estimator, the trimmed one follows the bulk of the image.
+    /// relMSE without the worst 0.1 % of the pixels (those with the largest
+    /// relative squared error, `lumis_integrators::TRIM_FRACTION`), as
+    /// `cargo xtask render`'s checks measure it: a few fireflies decide the
+    /// untrimmed number of a heavy-tailed estimator, the trimmed one follows
+    /// the bulk of the image.
     pub rel_mse_trimmed: f64,
     /// Mean absolute error, mean of |a − b|.
     pub mean_abs: f64,
@@ -232,10 +233,6 @@ pub struct DiffStats {
     /// Pixels compared (width × height).
     pub pixels: u64,
 }
-
-/// Share of the compared pixels [`DiffStats::rel_mse_trimmed`] leaves out
-/// (0.1 %, rounded down: one pixel in 1000).
-pub const DIFF_TRIM_FRACTION: f64 = 0.001;
 
 /// Compares test image `a` with reference `b` (see [`DiffStats`]). The sizes
 /// must match.
@@ -278,11 +275,7 @@ pub fn diff(a: &Image, b: &Image) -> Result<DiffStats> {
         sum_rel += pixel_rel;
         per_pixel.push(pixel_rel);
     }
-    per_pixel.sort_unstable_by(f64::total_cmp);
-    let keep = per_pixel.len() - (per_pixel.len() as f64 * DIFF_TRIM_FRACTION) as usize;
-    if keep > 0 {
-        s.rel_mse_trimmed = per_pixel[..keep].iter().sum::<f64>() / (keep * 3) as f64;
-    }
+    s.rel_mse_trimmed = lumis_integrators::trimmed_mean(&mut per_pixel, 3);
     if n > 0 {
         let n = n as f64;
         s.mse = sum_sq / n;

@@ -39,7 +39,7 @@ pub use settings::{
     Budget, DEFAULT_RR_DEPTH, DEFAULT_RR_THRESHOLD, IntegratorKind, ParseIntegratorError,
     RenderSettings, SAFETY_DEPTH_CAP, UNBOUNDED_DEPTH,
 };
-pub use stats::RayCounts;
+pub use stats::{RayCounts, TRIM_FRACTION, trimmed_mean};
 
 /// The sampler choice of [`RenderSettings::sampler`] (from `lumis-sampling`).
 pub use lumis_sampling::sampler::{ParseSamplerError, SamplerKind};

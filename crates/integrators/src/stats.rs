@@ -1,4 +1,5 @@
-//! Ray counts by kind.
+//! Ray counts by kind, and the trimmed mean behind the trimmed relMSE that
+//! `lumis diff` prints and `cargo xtask render` checks.
 
 use std::ops::{Add, AddAssign};
 
@@ -46,4 +47,30 @@ impl AddAssign for RayCounts {
     fn add_assign(&mut self, o: RayCounts) {
         *self = *self + o;
     }
+}
+
+/// Share of the pixels (those with the largest relative squared errors) a
+/// trimmed relMSE leaves out, as is usual in rendering papers (e.g. Müller
+/// et al. 2017 drop 0.01–0.1 %). Fireflies of a path tracer have heavy
+/// tails (where the variance is infinite, relMSE need not fall like
+/// 1/budget at all); a few pixels then decide the untrimmed number, the
+/// trimmed one follows the bulk of the image.
+pub const TRIM_FRACTION: f64 = 0.001;
+
+/// Mean of `per_pixel` without its largest [`TRIM_FRACTION`] (rounded down),
+/// each value counted as `components` (a pixel's error summed over its
+/// channels, say): the sum of the kept values over `kept · components`, or
+/// 0 when nothing is kept. Sorts `per_pixel`.
+///
+/// ```
+/// use lumis_integrators::trimmed_mean;
+/// // 1000 pixels of error 3 summed over 3 channels, and one firefly: dropped.
+/// let mut e = vec![3.0; 1000];
+/// e.push(3e6);
+/// assert_eq!(trimmed_mean(&mut e, 3), 1.0);
+/// ```
+pub fn trimmed_mean(per_pixel: &mut [f64], components: usize) -> f64 {
+    per_pixel.sort_unstable_by(f64::total_cmp);
+    let keep = per_pixel.len() - (per_pixel.len() as f64 * TRIM_FRACTION) as usize;
+    per_pixel[..keep].iter().sum::<f64>() / (keep * components).max(1) as f64
 }
