@@ -334,6 +334,48 @@ impl Stack {
         Some(unsafe { self.buf[self.len].assume_init() })
     }
 
+    /// Pushes the sorted entries of a node's `k` ≥ 2 hit children
+    /// ([`wide::sorted_entries_avx2`], farthest first) but the nearest, and
+    /// returns the nearest's child reference.
+    ///
+    /// # Safety
+    /// AVX2 must be available and the caller compiled with it.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn push_sorted_avx2(
+        &mut self,
+        entries: (std::arch::x86_64::__m256i, std::arch::x86_64::__m256i),
+        k: usize,
+    ) -> u32 {
+        use std::arch::x86_64::_mm256_storeu_si256;
+        debug_assert!((2..=WIDTH).contains(&k));
+        if self.len + WIDTH <= STACK {
+            // All eight written, `k − 1` kept: no loop over the children.
+            // SAFETY: `len + 8 ≤ STACK` entries fit; unaligned stores of
+            // 32 bytes each into the buffer.
+            unsafe {
+                let p = self.buf.as_mut_ptr().add(self.len) as *mut std::arch::x86_64::__m256i;
+                _mm256_storeu_si256(p, entries.0);
+                _mm256_storeu_si256(p.add(1), entries.1);
+            }
+            self.len += k - 1;
+            // SAFETY: written just above.
+            unsafe { self.buf[self.len].assume_init() as u32 }
+        } else {
+            let mut all = [0u64; WIDTH];
+            // SAFETY: `all` holds eight `u64`.
+            unsafe {
+                let p = all.as_mut_ptr() as *mut std::arch::x86_64::__m256i;
+                _mm256_storeu_si256(p, entries.0);
+                _mm256_storeu_si256(p.add(1), entries.1);
+            }
+            for &e in &all[..k - 1] {
+                self.push(e);
+            }
+            all[k - 1] as u32
+        }
+    }
+
     /// Pops entries until one whose entry distance (the key's upper half,
     /// see [`Accel::closest`]) is at most `t`: its child reference.
     #[inline(always)]
@@ -717,15 +759,86 @@ impl Accel {
         wide::test_portable(node, r, t_max)
     }
 
-    /// Closest hit: children are visited front to back (sorted by their
-    /// entry distance along the ray, so the order follows the ray's direction
-    /// and origin), and a popped child whose entry distance is beyond the
-    /// closest hit so far is skipped.
+    /// Tests the children of `n` and pushes those the ray enters onto
+    /// `stack`, farthest first, but the nearest, whose reference it returns
+    /// (`None`: the ray enters none).
     ///
     /// A stack entry is one `u64`: the entry distance's bits above the child
     /// reference. Entry distances are never negative (nor −0), so their bits
     /// order them as unsigned integers, and sorting the children is sorting
-    /// integers. The nearest child is visited at once, not pushed.
+    /// integers. AVX2 sorts all of them at once, without a branch
+    /// ([`wide::sorted_entries_avx2`]), the portable code by insertion.
+    /// Measured against the insertion sort in AVX2 (`examples/trace.rs`,
+    /// incoherent closest hit on 5 k triangles): per ray 1370 → 1150
+    /// instructions and 19.6 → 11.7 mispredicted branches (callgrind's
+    /// branch model), thread time ×1.10–1.32 in three interleaved runs; on
+    /// 1.3 M triangles, where misses dominate, ×1.00–1.06. A single entered
+    /// child skips the sort: sorting it too cost ×0.94 (the sort's latency
+    /// then sits between a node and the next). The sort was tried for
+    /// any-hit rays too (which need no order) and cost ×0.85 there.
+    #[inline(always)]
+    fn nearest_child<const ISA: u8>(
+        &self,
+        n: &Node8,
+        r: &NodeRay,
+        t_best: f32,
+        stack: &mut Stack,
+    ) -> Option<u32> {
+        #[cfg(target_arch = "x86_64")]
+        if ISA == ISA_AVX2 {
+            // SAFETY: as in `node_test`.
+            let (mask, tmin) = unsafe { wide::test_avx2_vec(n, r, t_best) };
+            if mask == 0 {
+                return None;
+            }
+            let mut m = mask;
+            while self.prefetch && m != 0 {
+                self.prefetch(n, m.trailing_zeros() as usize);
+                m &= m - 1;
+            }
+            let k = mask.count_ones() as usize;
+            if k == 1 {
+                return Some(n.child(mask.trailing_zeros() as usize));
+            }
+            // SAFETY: as in `node_test`.
+            return Some(unsafe {
+                stack.push_sorted_avx2(wide::sorted_entries_avx2(n, mask, tmin), k)
+            });
+        }
+        let (mut mask, tmin) = Self::node_test::<ISA>(n, r, t_best);
+        // The hit children's keys, farthest first (equal distances in the
+        // order of their references). `% WIDTH` never wraps (at most eight
+        // children): it only lets the bounds checks go.
+        let mut keys = [0u64; WIDTH];
+        let mut k = 0usize;
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            self.prefetch(n, i);
+            debug_assert!(tmin[i].to_bits() >> 31 == 0, "negative entry distance");
+            let key = (tmin[i].to_bits() as u64) << 32 | n.child(i) as u64;
+            let mut j = k;
+            while j > 0 && keys[(j - 1) % WIDTH] < key {
+                keys[j % WIDTH] = keys[(j - 1) % WIDTH];
+                j -= 1;
+            }
+            keys[j % WIDTH] = key;
+            k += 1;
+        }
+        if k == 0 {
+            return None;
+        }
+        for &key in &keys[..(k - 1) % WIDTH] {
+            stack.push(key);
+        }
+        Some(keys[(k - 1) % WIDTH] as u32)
+    }
+
+    /// Closest hit: children are visited front to back (sorted by their
+    /// entry distance along the ray, so the order follows the ray's direction
+    /// and origin; see [`Accel::nearest_child`]), and a popped child whose
+    /// entry distance is beyond the closest hit so far is skipped. The
+    /// nearest child is visited at once, not pushed.
     #[inline(always)]
     fn closest<const KZ: usize, const FILTER: bool, const ISA: u8>(
         &self,
@@ -738,37 +851,10 @@ impl Accel {
         let mut best: Option<(usize, f32, f32)> = None;
         let mut node = 0usize;
         'traverse: loop {
-            let n = &nodes[node];
-            let (mut mask, tmin) = Self::node_test::<ISA>(n, &r.node, t_best);
-            // The hit children's keys, farthest first (equal distances in
-            // the order of their references). `% WIDTH` never wraps (at
-            // most eight children): it only lets the bounds checks go.
-            let mut keys = [0u64; WIDTH];
-            let mut k = 0usize;
-            while mask != 0 {
-                let i = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                self.prefetch(n, i);
-                debug_assert!(tmin[i].to_bits() >> 31 == 0, "negative entry distance");
-                let key = (tmin[i].to_bits() as u64) << 32 | n.child(i) as u64;
-                let mut j = k;
-                while j > 0 && keys[(j - 1) % WIDTH] < key {
-                    keys[j % WIDTH] = keys[(j - 1) % WIDTH];
-                    j -= 1;
-                }
-                keys[j % WIDTH] = key;
-                k += 1;
-            }
-            let mut next = if k > 0 {
-                for &key in &keys[..(k - 1) % WIDTH] {
-                    stack.push(key);
-                }
-                keys[(k - 1) % WIDTH] as u32
-            } else {
-                match stack.pop_nearer(t_best) {
-                    Some(child) => child,
-                    None => break 'traverse,
-                }
+            let nearest = self.nearest_child::<ISA>(&nodes[node], &r.node, t_best, &mut stack);
+            let mut next = match nearest.or_else(|| stack.pop_nearer(t_best)) {
+                Some(child) => child,
+                None => break 'traverse,
             };
             loop {
                 let (first, count) = match wide::decode(next) {

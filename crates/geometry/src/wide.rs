@@ -320,6 +320,25 @@ pub(crate) fn test_portable(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 pub(crate) unsafe fn test_avx2(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32; WIDTH]) {
+    // SAFETY: the caller's contract.
+    let (mask, tmin) = unsafe { test_avx2_vec(node, r, t_max) };
+    let mut out = [0.0f32; WIDTH];
+    // SAFETY: as above; `out` holds eight floats.
+    unsafe { std::arch::x86_64::_mm256_storeu_ps(out.as_mut_ptr(), tmin) };
+    (mask, out)
+}
+
+/// [`test_avx2`] with the entry distances left in a register.
+///
+/// # Safety
+/// As for [`test_avx2`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) unsafe fn test_avx2_vec(
+    node: &Node8,
+    r: &NodeRay,
+    t_max: f32,
+) -> (u32, std::arch::x86_64::__m256) {
     use std::arch::x86_64::*;
     #[inline(always)]
     fn load_q(row: &[u8; WIDTH]) -> __m256 {
@@ -371,8 +390,184 @@ pub(crate) unsafe fn test_avx2(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [
         }
         let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax);
         let mask = _mm256_movemask_ps(hit) as u32 & node.valid as u32;
-        let mut out = [0.0f32; WIDTH];
-        _mm256_storeu_ps(out.as_mut_ptr(), tmin);
-        (mask, out)
+        (mask, tmin)
+    }
+}
+
+/// The child references of all eight slots of `node` (as [`Node8::child`]),
+/// in one vector.
+///
+/// # Safety
+/// As for [`test_avx2`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn child_refs_avx2(node: &Node8) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    // SAFETY: AVX2 is available (the caller's contract); `meta` is 8 bytes.
+    unsafe {
+        let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let inner = _mm256_set1_epi32(node.inner as i32);
+        let inner = _mm256_cmpeq_epi32(_mm256_and_si256(inner, bit), bit);
+        let m = _mm256_cvtepu8_epi32(_mm_loadl_epi64(node.meta.as_ptr().cast()));
+        let rank = _mm256_srli_epi32::<5>(m);
+        let inner_ref = _mm256_add_epi32(_mm256_set1_epi32(node.node_base as i32), rank);
+        let leaf_ref = _mm256_or_si256(
+            _mm256_or_si256(
+                _mm256_set1_epi32(LEAF as i32),
+                _mm256_slli_epi32::<{ LEAF_COUNT_SHIFT as i32 }>(rank),
+            ),
+            _mm256_add_epi32(
+                _mm256_set1_epi32(node.slot_base as i32),
+                _mm256_and_si256(m, _mm256_set1_epi32(31)),
+            ),
+        );
+        _mm256_blendv_epi8(leaf_ref, inner_ref, inner)
+    }
+}
+
+/// The stack entries of the children of `node` whose bits are set in `mask`
+/// (at least one), with entry distances `tmin`, sorted farthest first, in
+/// two vectors of four `u64` (entries 0..4 and 4..8; those past the number
+/// of children are 0).
+///
+/// The sort key of a child is the bits of its entry distance with the three
+/// low bits replaced by its slot: unique per child, and the slot comes back
+/// out of it once sorted. An entry is `d << 32 | child reference`, with `d`
+/// the key's distance bits alone (the low three cleared): that lowers a
+/// non-negative distance by at most 7 ulps, so the culling of popped
+/// entries by their distance stays conservative. The sort is a bitonic network on eight `u32` lanes
+/// (Batcher 1968; six compare-exchange steps of one permute, one min, one
+/// max and one blend each): no branch, where an insertion sort's compares
+/// mispredicted about every other time for incoherent rays.
+///
+/// # Safety
+/// As for [`test_avx2`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) unsafe fn sorted_entries_avx2(
+    node: &Node8,
+    mask: u32,
+    tmin: std::arch::x86_64::__m256,
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256i) {
+    use std::arch::x86_64::*;
+    /// One compare-exchange step between lanes `i` and `i ^ j`: lane `i`
+    /// keeps the larger key where `take_max` has lane `i` set.
+    #[inline(always)]
+    fn step(v: __m256i, partner: [i32; 8], take_max: [i32; 8]) -> __m256i {
+        // SAFETY: only reached from AVX2 code (see `test_avx2`).
+        unsafe {
+            let p = _mm256_permutevar8x32_epi32(v, _mm256_loadu_si256(partner.as_ptr().cast()));
+            let hi = _mm256_max_epu32(v, p);
+            let lo = _mm256_min_epu32(v, p);
+            _mm256_blendv_epi8(lo, hi, _mm256_loadu_si256(take_max.as_ptr().cast()))
+        }
+    }
+    // SAFETY: AVX2 is available (the caller's contract); `meta` is 8 bytes.
+    unsafe {
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let is = |bits: u32| {
+            let b = _mm256_set1_epi32(bits as i32);
+            _mm256_cmpeq_epi32(_mm256_and_si256(b, bit), bit)
+        };
+        let keys = _mm256_or_si256(
+            _mm256_andnot_si256(_mm256_set1_epi32(7), _mm256_castps_si256(tmin)),
+            lane,
+        );
+        let mut v = _mm256_and_si256(keys, is(mask));
+        // Bitonic sort, descending: steps (k, j) = (2,1) (4,2) (4,1) (8,4)
+        // (8,2) (8,1); lane i pairs with i ^ j and keeps the larger key when
+        // (i < i ^ j) == (i & k == 0).
+        v = step(v, [1, 0, 3, 2, 5, 4, 7, 6], [-1, 0, 0, -1, -1, 0, 0, -1]);
+        v = step(v, [2, 3, 0, 1, 6, 7, 4, 5], [-1, -1, 0, 0, 0, 0, -1, -1]);
+        v = step(v, [1, 0, 3, 2, 5, 4, 7, 6], [-1, 0, -1, 0, 0, -1, 0, -1]);
+        v = step(v, [4, 5, 6, 7, 0, 1, 2, 3], [-1, -1, -1, -1, 0, 0, 0, 0]);
+        v = step(v, [2, 3, 0, 1, 6, 7, 4, 5], [-1, -1, 0, 0, -1, -1, 0, 0]);
+        v = step(v, [1, 0, 3, 2, 5, 4, 7, 6], [-1, 0, -1, 0, -1, 0, -1, 0]);
+        // The child references in the sorted order.
+        let refs = _mm256_permutevar8x32_epi32(
+            child_refs_avx2(node),
+            _mm256_and_si256(v, _mm256_set1_epi32(7)),
+        );
+        // Interleave (ref, key) into u64 lanes: unpack works per 128-bit
+        // half, giving entries (0, 1, 4, 5) and (2, 3, 6, 7).
+        // The distances: the keys without their slots.
+        let d = _mm256_andnot_si256(_mm256_set1_epi32(7), v);
+        let a = _mm256_unpacklo_epi32(refs, d);
+        let b = _mm256_unpackhi_epi32(refs, d);
+        (
+            _mm256_permute2x128_si256::<0x20>(a, b),
+            _mm256_permute2x128_si256::<0x31>(a, b),
+        )
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use lumis_sampling::rng::Pcg32;
+
+    /// The branch-free sort gives what sorting the entries one by one gives:
+    /// the entered children's `(key distance, reference)` pairs, farthest
+    /// first, each distance at most the child's own and within 7 ulps of it.
+    #[test]
+    fn sorted_entries_match_a_plain_sort() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            return;
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn entries(node: &Node8, mask: u32, tmin: &[f32; WIDTH]) -> [u64; WIDTH] {
+            use std::arch::x86_64::*;
+            let mut out = [0u64; WIDTH];
+            // SAFETY: AVX2 is available (checked by the caller); `out` holds 8 u64.
+            unsafe {
+                let (a, b) = sorted_entries_avx2(node, mask, _mm256_loadu_ps(tmin.as_ptr()));
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), a);
+                _mm256_storeu_si256(out.as_mut_ptr().add(4).cast(), b);
+            }
+            out
+        }
+        let mut rng = Pcg32::new(5, 0);
+        for trial in 0..20_000 {
+            let mut node = Node8 {
+                valid: 0xff,
+                inner: rng.next_u32() as u8,
+                node_base: rng.next_u32() >> 4,
+                slot_base: rng.next_u32() >> 4,
+                ..Default::default()
+            };
+            for i in 0..WIDTH {
+                node.meta[i] = rng.next_u32() as u8;
+            }
+            let mask = rng.next_u32() & 0xff;
+            let mut tmin = [0.0f32; WIDTH];
+            for t in &mut tmin {
+                // Zeros, ties and near-ties included.
+                *t = match rng.next_u32() % 4 {
+                    0 => 0.0,
+                    1 => 1.0,
+                    2 => f32::from_bits(1.0f32.to_bits() + rng.next_u32() % 16),
+                    _ => rng.next_f32() * 100.0,
+                };
+            }
+            let k = mask.count_ones() as usize;
+            if k == 0 {
+                continue;
+            }
+            // SAFETY: AVX2 and FMA were detected above.
+            let got = unsafe { entries(&node, mask, &tmin) };
+            let mut want: Vec<(u32, u32)> = (0..WIDTH)
+                .filter(|&i| mask >> i & 1 != 0)
+                .map(|i| ((tmin[i].to_bits() & !7) | i as u32, i as u32))
+                .collect();
+            want.sort_by(|a, b| b.cmp(a));
+            for (p, &(key, i)) in want.iter().enumerate() {
+                let (d, child) = ((got[p] >> 32) as u32, got[p] as u32);
+                assert_eq!(d, key & !7, "trial {trial} position {p}");
+                assert_eq!(child, node.child(i as usize), "trial {trial} position {p}");
+                let exact = tmin[i as usize].to_bits();
+                assert!(d <= exact && exact - d <= 7);
+            }
+        }
     }
 }
