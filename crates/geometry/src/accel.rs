@@ -45,24 +45,34 @@ pub struct Hit {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
 pub(crate) struct LeafTri {
-    x: Vec4,
-    y: Vec3A,
-    z: Vec3A,
+    /// `x`, `y`, `z` of the three vertices, by axis (indexed by the ray's
+    /// permuted axes at run time; see `PreparedRay::axes`).
+    rows: [Vec4; 3],
 }
 
 impl LeafTri {
     fn new(v: [Vec3; 3], prim: u32) -> Self {
         Self {
-            x: Vec4::new(v[0].x, v[1].x, v[2].x, f32::from_bits(prim)),
-            y: Vec3A::new(v[0].y, v[1].y, v[2].y),
-            z: Vec3A::new(v[0].z, v[1].z, v[2].z),
+            rows: [
+                Vec4::new(v[0].x, v[1].x, v[2].x, f32::from_bits(prim)),
+                Vec4::new(v[0].y, v[1].y, v[2].y, 0.0),
+                Vec4::new(v[0].z, v[1].z, v[2].z, 0.0),
+            ],
         }
     }
 
     /// The triangle's index in the mesh.
     #[inline(always)]
     fn prim(&self) -> u32 {
-        self.x.w.to_bits()
+        self.rows[0].w.to_bits()
+    }
+
+    /// The vertices' coordinates on axis `a` (< 3).
+    #[inline(always)]
+    fn row(&self, a: usize) -> Vec3A {
+        debug_assert!(a < 3);
+        // SAFETY: `a` is one of `PreparedRay::axes`, all below 3.
+        Vec3A::from_vec4(unsafe { *self.rows.get_unchecked(a) })
     }
 }
 
@@ -77,16 +87,18 @@ struct PreparedRay {
     /// node (at most γ(3)·|1/d|·(|p| + |b| + 2|o|) plus the reciprocal's).
     node: NodeRay,
     t_max: f32,
-    /// Origin coordinates splatted over the three vertex lanes.
-    ox: Vec3A,
-    oy: Vec3A,
-    oz: Vec3A,
+    /// The permuted axes `(kx, ky, kz)` = `(kz + 1, kz + 2, kz) mod 3`, `kz`
+    /// the dominant axis of the direction.
+    axes: [usize; 3],
+    /// The origin's coordinates on `axes`, each splatted over the three
+    /// vertex lanes.
+    o_kx: Vec3A,
+    o_ky: Vec3A,
+    o_kz: Vec3A,
     /// Shear constants `S_x = d_kx/d_kz`, `S_y = d_ky/d_kz`, `S_z = 1/d_kz`.
     sx: Vec3A,
     sy: Vec3A,
     sz: Vec3A,
-    /// The dominant axis of the direction.
-    kz: usize,
 }
 
 impl PreparedRay {
@@ -130,13 +142,13 @@ impl PreparedRay {
                 ],
             },
             t_max: ray.t_max,
-            ox: Vec3A::splat(o.x),
-            oy: Vec3A::splat(o.y),
-            oz: Vec3A::splat(o.z),
+            axes: [kx, ky, kz],
+            o_kx: Vec3A::splat(o[kx]),
+            o_ky: Vec3A::splat(o[ky]),
+            o_kz: Vec3A::splat(o[kz]),
             sx: Vec3A::splat(dir[kx] / dz),
             sy: Vec3A::splat(dir[ky] / dz),
             sz: Vec3A::splat(1.0 / dz),
-            kz,
         })
     }
 }
@@ -155,20 +167,11 @@ impl PreparedRay {
 ///
 /// Returns `(t, b1, b2)` for a hit with `0 < t ≤ t_max`.
 #[inline(always)]
-fn intersect_tri<const KZ: usize>(
-    tri: &LeafTri,
-    r: &PreparedRay,
-    t_max: f32,
-) -> Option<(f32, f32, f32)> {
-    let dx = Vec3A::from_vec4(tri.x) - r.ox;
-    let dy = tri.y - r.oy;
-    let dz = tri.z - r.oz;
-    // Permute (kx, ky, kz) = (kz+1, kz+2, kz) mod 3; resolved at compile time.
-    let (dkx, dky, dkz) = match KZ {
-        0 => (dy, dz, dx),
-        1 => (dz, dx, dy),
-        _ => (dx, dy, dz),
-    };
+fn intersect_tri(tri: &LeafTri, r: &PreparedRay, t_max: f32) -> Option<(f32, f32, f32)> {
+    // The permutation is in the addresses loaded: no code per axis order.
+    let dkx = tri.row(r.axes[0]) - r.o_kx;
+    let dky = tri.row(r.axes[1]) - r.o_ky;
+    let dkz = tri.row(r.axes[2]) - r.o_kz;
     // Lanes: (A, B, C) = vertices 0, 1, 2 in the sheared frame.
     let px = dkx - r.sx * dkz;
     let py = dky - r.sy * dkz;
@@ -657,7 +660,7 @@ impl Accel {
                 Isa::Portable => {}
             }
         }
-        self.closest_kz::<FILTER, ISA_PORTABLE>(&r, filter)
+        self.closest::<FILTER, ISA_PORTABLE>(&r, filter)
     }
 
     #[inline(always)]
@@ -677,7 +680,7 @@ impl Accel {
                 Isa::Portable => {}
             }
         }
-        self.any_kz::<FILTER, ISA_PORTABLE>(&r, filter)
+        self.any::<FILTER, ISA_PORTABLE>(&r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -687,7 +690,7 @@ impl Accel {
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> Option<Hit> {
-        self.closest_kz::<FILTER, ISA_AVX2>(r, filter)
+        self.closest::<FILTER, ISA_AVX2>(r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -697,7 +700,7 @@ impl Accel {
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> Option<Hit> {
-        self.closest_kz::<FILTER, ISA_AVX2>(r, filter)
+        self.closest::<FILTER, ISA_AVX2>(r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -707,7 +710,7 @@ impl Accel {
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
-        self.any_kz::<FILTER, ISA_AVX2>(r, filter)
+        self.any::<FILTER, ISA_AVX2>(r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -717,33 +720,7 @@ impl Accel {
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
-        self.any_kz::<FILTER, ISA_AVX2>(r, filter)
-    }
-
-    #[inline(always)]
-    fn closest_kz<const FILTER: bool, const ISA: u8>(
-        &self,
-        r: &PreparedRay,
-        filter: &impl Fn(Hit) -> bool,
-    ) -> Option<Hit> {
-        match r.kz {
-            0 => self.closest::<0, FILTER, ISA>(r, filter),
-            1 => self.closest::<1, FILTER, ISA>(r, filter),
-            _ => self.closest::<2, FILTER, ISA>(r, filter),
-        }
-    }
-
-    #[inline(always)]
-    fn any_kz<const FILTER: bool, const ISA: u8>(
-        &self,
-        r: &PreparedRay,
-        filter: &impl Fn(Hit) -> bool,
-    ) -> bool {
-        match r.kz {
-            0 => self.any::<0, FILTER, ISA>(r, filter),
-            1 => self.any::<1, FILTER, ISA>(r, filter),
-            _ => self.any::<2, FILTER, ISA>(r, filter),
-        }
+        self.any::<FILTER, ISA_AVX2>(r, filter)
     }
 
     /// The 8-lane node test in the instruction set `ISA`.
@@ -840,7 +817,7 @@ impl Accel {
     /// entry distance is beyond the closest hit so far is skipped. The
     /// nearest child is visited at once, not pushed.
     #[inline(always)]
-    fn closest<const KZ: usize, const FILTER: bool, const ISA: u8>(
+    fn closest<const FILTER: bool, const ISA: u8>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
@@ -865,7 +842,7 @@ impl Accel {
                     Err(leaf) => leaf,
                 };
                 for slot in first..first + count {
-                    if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, t_best)
+                    if let Some((t, b1, b2)) = intersect_tri(&self.tris[slot], r, t_best)
                         && t < t_best
                         && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
                     {
@@ -889,7 +866,7 @@ impl Accel {
 
     /// Any hit: no ordering, stops at the first accepted hit.
     #[inline(always)]
-    fn any<const KZ: usize, const FILTER: bool, const ISA: u8>(
+    fn any<const FILTER: bool, const ISA: u8>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
@@ -918,7 +895,7 @@ impl Accel {
                     Err(leaf) => leaf,
                 };
                 for slot in first..first + count {
-                    if let Some((t, b1, b2)) = intersect_tri::<KZ>(&self.tris[slot], r, r.t_max)
+                    if let Some((t, b1, b2)) = intersect_tri(&self.tris[slot], r, r.t_max)
                         && t < r.t_max
                         && (!FILTER || self.accept_slot(slot, t, b1, b2, filter))
                     {
