@@ -288,7 +288,7 @@ const PREFETCH_MIN_BYTES: usize = 1 << 20;
 /// live; deeper trees spill to a `Vec` instead of failing.
 const STACK: usize = 256;
 
-/// LIFO of traversal entries (`u64`: see [`Accel::closest`]) on the call
+/// LIFO of traversal entries (`u64`: see [`Accel::nearest_child`]) on the call
 /// stack, spilling to the heap past [`STACK`] (never, for obvhs's trees).
 /// Growing the spill is a cold call apart, so that the length stays in a
 /// register on the hot path.
@@ -380,7 +380,7 @@ impl Stack {
     }
 
     /// Pops entries until one whose entry distance (the key's upper half,
-    /// see [`Accel::closest`]) is at most `t`: its child reference.
+    /// see [`Accel::nearest_child`]) is at most `t`: its child reference.
     #[inline(always)]
     fn pop_nearer(&mut self, t: f32) -> Option<u32> {
         loop {
