@@ -42,6 +42,27 @@
 //! sphere the normal cones still tell lit faces from edge-on ones; power
 //! does not). At 0.01: −24 %, +9 % and +12 %.
 //!
+//! # Quad halves
+//! Most area lights are quads: two triangles in one plane with one radiance,
+//! sibling leaves of the tree. Where both halves' bounding spheres look small
+//! from the receiver ((r/d)² < [`TWIN_POWER_ANGULAR_SIZE`], r/d < ½), the
+//! choice between them is by power: their orientations are the same, so
+//! their importances differ only by their distances and the receiver-side
+//! cosines, by little. The two bounds' importances, and the refinement by
+//! the triangles' projected solid angles ([`LightBvh::child_importances`]),
+//! were 13–16 % of an MIS render's instructions on the small-light Cornell
+//! box and the default scene, whose only light is such a quad. Measured
+//! (128², 64 spp, depth 8, seeds 41–43; instructions by callgrind at 48²,
+//! 16 spp): the path loop's instructions −11 % (small light) and −16 %
+//! (default scene), the relMSE at equal samples unchanged to 0.1 % on those
+//! two, under the huge lamp, on the large light, on the glass box and on
+//! the 300 lights (instructions +0.2–0.4 % under the huge lamp and on the
+//! 300 lights: the test's cost). Other thresholds: at (r/d)² < 1 the large
+//! light's relMSE rose 7 %; at 0.04 the default scene gained less time
+//! (one-thread medians ×0.94 against ×0.92 at 0.25).
+//! The rule is a function of the receiver and the node, so `pmf` takes the
+//! same branch as the descent, and every half keeps a positive probability.
+//!
 //! # Two-sided emitters
 //! Triangles emit on both sides, so their normal cone is a cone of lines:
 //! when bounds are merged the axis of a two-sided operand may be flipped to
@@ -502,7 +523,15 @@ pub struct LightBvh {
     leaf_cdf: Vec<f64>,
     /// Per light index: its position in `leaf_light` (`u32::MAX` if absent).
     leaf_of_light: Vec<u32>,
+    /// Per node: it is a left child, and it and its sibling are triangle
+    /// leaves in one plane with one radiance, a quad's halves (module docs,
+    /// "Quad halves"; set by [`LightBvh::set_triangles`]).
+    twin: Vec<bool>,
 }
+
+/// (r/d)² of both halves' bounding spheres below which a quad's two halves
+/// are chosen between by power (module docs, "Quad halves").
+pub const TWIN_POWER_ANGULAR_SIZE: f32 = 0.25;
 
 /// (r/d)² of a subtree's bounding sphere below which the descent stops and
 /// chooses among the subtree's lights by power (module docs, "Far subtrees").
@@ -689,6 +718,7 @@ impl LightBvh {
             leaf_light: Vec::new(),
             leaf_cdf: Vec::new(),
             leaf_of_light: vec![u32::MAX; num_lights],
+            twin: Vec::new(),
         };
         if items.is_empty() {
             return bvh;
@@ -1033,12 +1063,38 @@ impl LightBvh {
                     .filter(|t| t.phi_per_area > 0.0 && t.phi_per_area.is_finite())
             })
             .collect();
+        // The quad halves: sibling triangle leaves in one plane (to a
+        // relative 1e-5: a choice's probabilities, not its correctness,
+        // depend on it) with one radiance.
+        self.twin = vec![false; self.nodes.len()];
+        for (i, node) in self.nodes.iter().enumerate() {
+            let (l, r) = (i + 1, node.child_or_light as usize);
+            let (Some(nl), Some(nr)) = (self.nodes.get(l), self.nodes.get(r)) else {
+                continue;
+            };
+            if node.is_leaf || !nl.is_leaf || !nr.is_leaf {
+                continue;
+            }
+            let tri = |j: u32| self.triangles.get(j as usize).copied().flatten();
+            if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
+                let normal = |v: [Vec3; 3]| (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
+                let (na, nb) = (normal(a.v), normal(b.v));
+                let scale = (a.v.iter().chain(&b.v))
+                    .fold(f32::MIN_POSITIVE, |m, v| m.max(v.abs().max_element()));
+                let coplanar = na.dot(nb).abs() > 1.0 - 1e-5
+                    && b.v
+                        .iter()
+                        .all(|&v| (v - a.v[0]).dot(na).abs() <= 1e-5 * scale);
+                self.twin[l] = coplanar && a.phi_per_area == b.phi_per_area;
+            }
+        }
     }
 
     /// Importances of the children `l`, `r` of an interior node: their
     /// bounds' ([`QueryBounds::importance`]), refined by the triangles
-    /// themselves when both are triangle leaves (see `set_triangles`);
-    /// through `memo`.
+    /// themselves when both are triangle leaves (see `set_triangles`), or
+    /// their powers when they are a quad's halves looking small (module
+    /// docs, "Quad halves"); through `memo`.
     #[inline]
     fn child_importances(
         &self,
@@ -1053,6 +1109,14 @@ impl LightBvh {
         }
         let v = 'refined: {
             let (ql, qr) = (&self.query[l], &self.query[r]);
+            // A quad's two halves, both looking small: by power (module
+            // docs, "Quad halves").
+            if self.twin.get(l).copied().unwrap_or(false)
+                && ql.r2 < TWIN_POWER_ANGULAR_SIZE * p.distance_squared(ql.centroid)
+                && qr.r2 < TWIN_POWER_ANGULAR_SIZE * p.distance_squared(qr.centroid)
+            {
+                break 'refined (ql.phi, qr.phi);
+            }
             let (cl, cr) = match (ql.importance_inside(p, n), qr.importance_inside(p, n)) {
                 (Some(cl), Some(cr)) => (cl, cr),
                 _ => QueryBounds::importance_pair(ql, qr, p, n),

@@ -603,3 +603,107 @@ fn importance_inside_is_importance_pair() {
     }
     assert!(inside > 1000 && outside > 300, "{inside} {outside}");
 }
+
+/// One quad light (a trapezoid: halves of areas 1 and 2 in one plane) or,
+/// with `bend`, the same two triangles out of one plane.
+fn quad_light(bend: f32) -> (TriangleMesh, Vec<Material>) {
+    let mut m = TriangleMesh::default();
+    let diffuse = Bsdf::Diffuse {
+        albedo: Vec3::splat(0.5),
+    };
+    let materials = vec![Material {
+        emission: Vec3::splat(5.0),
+        ..Material::new("lamp".to_string(), diffuse)
+    }];
+    // y = 2 plane; (0,0)-(1,0)-(0,1) has area ½, (1,0)-(2,1)-(0,1) area 1.
+    m.positions.extend([
+        Vec3::new(0.0, 2.0, 0.0),
+        Vec3::new(1.0, 2.0, 0.0),
+        Vec3::new(0.0, 2.0, 1.0),
+        Vec3::new(2.0, 2.0 + bend, 1.0),
+    ]);
+    m.normals.extend([Vec3::ZERO; 4]);
+    m.uvs.extend([Vec2::ZERO; 4]);
+    m.triangles.extend([[0, 1, 2], [1, 3, 2]]);
+    m.material.extend([0, 0]);
+    m.object.extend([0, 0]);
+    (m, materials)
+}
+
+/// A quad's halves seen from far away are chosen by power (areas ⅓ : ⅔),
+/// from nearby by the BVH's importances, and out of one plane always by
+/// the importances; in every case the selection frequencies follow the
+/// reported pmf (chi-square) and a light sample's density is the hit
+/// density (MIS agreement).
+#[test]
+fn quad_halves_far_away_are_chosen_by_power() {
+    let opts = LightOptions {
+        sampling: LightSampling::SolidAngle,
+        selection: LightSelection::Bvh,
+    };
+    let sp = |p: Vec3, n: Vec3| ShadingPoint {
+        p,
+        p_error: Vec3::ZERO,
+        n,
+        ns: n,
+        cos_warp: true,
+    };
+    // Far: r/d ≈ 0.7/20 for each half's box; near: 0.3 below the small half.
+    let far = sp(Vec3::new(3.0, -17.0, 9.0), Vec3::new(0.0, 1.0, 0.0));
+    let near = sp(Vec3::new(0.3, 1.7, 0.3), Vec3::Y);
+    let tests = 2 * 2;
+    let alpha = sidak_alpha(ALPHA, tests);
+    for bend in [0.0f32, 0.5] {
+        let (mesh, materials) = quad_light(bend);
+        let ls = LightSampler::build(&mesh, &materials);
+        assert_eq!(ls.lights().len(), 2);
+        let light_of = |prim: u32| ls.light_of_prim(prim).unwrap();
+        for (name, point) in [("far", far), ("near", near)] {
+            let pmf_small = ls.pmf(opts, &point, light_of(0), &mut LightMemo::new());
+            let pmf_large = ls.pmf(opts, &point, light_of(1), &mut LightMemo::new());
+            assert!((pmf_small + pmf_large - 1.0).abs() < 1e-5);
+            let by_power = (pmf_small - 1.0 / 3.0).abs() < 1e-5;
+            println!("bend {bend} {name}: pmf {pmf_small:.5} / {pmf_large:.5}");
+            // Only the flat quad seen from far is chosen by power.
+            assert_eq!(by_power, bend == 0.0 && name == "far", "bend {bend} {name}");
+            let mut counts = [0.0f64; 3];
+            let mut rng = Pcg32::new(21, 4);
+            let samples = 200_000;
+            let mut worst = 0.0f32;
+            for i in 0..samples {
+                match ls.select(opts, &point, rng.next_2d()) {
+                    Some((l, _)) => counts[l as usize] += 1.0,
+                    None => counts[2] += 1.0,
+                }
+                if i % 20 == 0
+                    && let Some(s) = ls.sample(
+                        opts,
+                        &mesh,
+                        &point,
+                        rng.next_2d(),
+                        rng.next_2d(),
+                        &mut LightMemo::new(),
+                    )
+                {
+                    let hit = ls.pdf_triangle_hit(
+                        opts,
+                        &mesh,
+                        &point,
+                        s.prim,
+                        s.p,
+                        &mut LightMemo::new(),
+                    );
+                    worst = worst.max((hit - s.pdf).abs() / s.pdf);
+                }
+            }
+            assert!(worst < 2e-2, "bend {bend} {name}: pdf mismatch {worst}");
+            let expected = [
+                ls.pmf(opts, &point, 0, &mut LightMemo::new()) as f64 * samples as f64,
+                ls.pmf(opts, &point, 1, &mut LightMemo::new()) as f64 * samples as f64,
+                0.0,
+            ];
+            let o = chi2_test(&counts, &expected, 5.0);
+            assert!(o.passes(alpha), "bend {bend} {name}: {o:?}");
+        }
+    }
+}
