@@ -394,6 +394,22 @@ pub(crate) unsafe fn test_avx2_vec(
     }
 }
 
+/// Lane `i` all ones where bit `i` of `bits` is set, else zero.
+///
+/// # Safety
+/// As for [`test_avx2`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn lane_mask_avx2(bits: u32) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    // SAFETY: AVX2 is available (the caller's contract).
+    unsafe {
+        let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let b = _mm256_set1_epi32(bits as i32);
+        _mm256_cmpeq_epi32(_mm256_and_si256(b, bit), bit)
+    }
+}
+
 /// The child references of all eight slots of `node` (as [`Node8::child`]),
 /// in one vector.
 ///
@@ -405,9 +421,7 @@ unsafe fn child_refs_avx2(node: &Node8) -> std::arch::x86_64::__m256i {
     use std::arch::x86_64::*;
     // SAFETY: AVX2 is available (the caller's contract); `meta` is 8 bytes.
     unsafe {
-        let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-        let inner = _mm256_set1_epi32(node.inner as i32);
-        let inner = _mm256_cmpeq_epi32(_mm256_and_si256(inner, bit), bit);
+        let inner = lane_mask_avx2(node.inner as u32);
         let m = _mm256_cvtepu8_epi32(_mm_loadl_epi64(node.meta.as_ptr().cast()));
         let rank = _mm256_srli_epi32::<5>(m);
         let inner_ref = _mm256_add_epi32(_mm256_set1_epi32(node.node_base as i32), rank);
@@ -428,17 +442,18 @@ unsafe fn child_refs_avx2(node: &Node8) -> std::arch::x86_64::__m256i {
 /// The stack entries of the children of `node` whose bits are set in `mask`
 /// (at least one), with entry distances `tmin`, sorted farthest first, in
 /// two vectors of four `u64` (entries 0..4 and 4..8; those past the number
-/// of children are 0).
+/// of children are meaningless: distance 0, slot 0's reference).
 ///
 /// The sort key of a child is the bits of its entry distance with the three
 /// low bits replaced by its slot: unique per child, and the slot comes back
 /// out of it once sorted. An entry is `d << 32 | child reference`, with `d`
 /// the key's distance bits alone (the low three cleared): that lowers a
 /// non-negative distance by at most 7 ulps, so the culling of popped
-/// entries by their distance stays conservative. The sort is a bitonic network on eight `u32` lanes
-/// (Batcher 1968; six compare-exchange steps of one permute, one min, one
-/// max and one blend each): no branch, where an insertion sort's compares
-/// mispredicted about every other time for incoherent rays.
+/// entries by their distance stays conservative. The sort is a bitonic
+/// network on eight `u32` lanes (Batcher 1968; six compare-exchange steps
+/// of one permute, one min, one max and one blend each): no branch, where
+/// an insertion sort's compares mispredicted about every other time for
+/// incoherent rays.
 ///
 /// # Safety
 /// As for [`test_avx2`].
@@ -465,16 +480,11 @@ pub(crate) unsafe fn sorted_entries_avx2(
     // SAFETY: AVX2 is available (the caller's contract); `meta` is 8 bytes.
     unsafe {
         let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-        let is = |bits: u32| {
-            let b = _mm256_set1_epi32(bits as i32);
-            _mm256_cmpeq_epi32(_mm256_and_si256(b, bit), bit)
-        };
         let keys = _mm256_or_si256(
             _mm256_andnot_si256(_mm256_set1_epi32(7), _mm256_castps_si256(tmin)),
             lane,
         );
-        let mut v = _mm256_and_si256(keys, is(mask));
+        let mut v = _mm256_and_si256(keys, lane_mask_avx2(mask));
         // Bitonic sort, descending: steps (k, j) = (2,1) (4,2) (4,1) (8,4)
         // (8,2) (8,1); lane i pairs with i ^ j and keeps the larger key when
         // (i < i ^ j) == (i & k == 0).
@@ -489,9 +499,9 @@ pub(crate) unsafe fn sorted_entries_avx2(
             child_refs_avx2(node),
             _mm256_and_si256(v, _mm256_set1_epi32(7)),
         );
-        // Interleave (ref, key) into u64 lanes: unpack works per 128-bit
-        // half, giving entries (0, 1, 4, 5) and (2, 3, 6, 7).
-        // The distances: the keys without their slots.
+        // The distances: the keys without their slots. Interleave (ref, d)
+        // into u64 lanes: unpack works per 128-bit half, giving entries
+        // (0, 1, 4, 5) and (2, 3, 6, 7).
         let d = _mm256_andnot_si256(_mm256_set1_epi32(7), v);
         let a = _mm256_unpacklo_epi32(refs, d);
         let b = _mm256_unpackhi_epi32(refs, d);

@@ -44,15 +44,15 @@ pub const DEFAULT_RR_DEPTH: u32 = 3;
 /// Starting earlier pays more where the camera sees dark surfaces (from the
 /// first hit: 0.66× on Veach's scene, 0.84× on average), but it roulettes
 /// the short paths by which BSDF sampling finds a light, whose rare hits on
-/// a small light then weigh up to `T/β` times more: on Veach's
-/// scene the BSDF estimator's untrimmed relMSE rose 1.6× at equal samples,
-/// and the render check's bias test on it rejected 6 and 10 of 64 blocks
-/// (starts 1 and 2) where the third vertex gives 5, as the classic rule
-/// does (the bound is 5: that check is already at its edge there). Other thresholds from the
-/// first hit: `T` = 0.35, 0.83× on average but 1.03× with 300 lights; ¼,
-/// 0.85× (1.08×); 0.7, 0.90× (1.14× under the huge lamp). The classic rule
-/// from the fifth vertex (Mitsuba's) costs 1.00× on average and up to 1.25×
-/// (the glass box).
+/// a small light then weigh up to `T/β` times more: on Veach's scene the
+/// BSDF estimator's untrimmed relMSE rose 1.6× at equal samples, and the
+/// render check's bias test on it rejected 6 and 10 of 64 blocks (starts 1
+/// and 2) where the third vertex gives 5, as the classic rule does (the
+/// bound is 5: that check is already at its edge there). Other thresholds
+/// from the first hit: `T` = 0.35, 0.83× on average but 1.03× with 300
+/// lights; ¼, 0.85× (1.08×); 0.7, 0.90× (1.14× under the huge lamp). The
+/// classic rule from the fifth vertex (Mitsuba's) costs 1.00× on average
+/// and up to 1.25× (the glass box).
 pub const DEFAULT_RR_THRESHOLD: f32 = 0.5;
 
 /// The estimator: which strategy completes a path.

@@ -1077,8 +1077,8 @@ impl LightBvh {
             }
             let tri = |j: u32| self.triangles.get(j as usize).copied().flatten();
             if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
-                let normal = |v: [Vec3; 3]| (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
-                let (na, nb) = (normal(a.v), normal(b.v));
+                // A triangle leaf's cone axis is its unit normal.
+                let (na, nb) = (nl.bounds.w, nr.bounds.w);
                 let scale = (a.v.iter().chain(&b.v))
                     .fold(f32::MIN_POSITIVE, |m, v| m.max(v.abs().max_element()));
                 let coplanar = na.dot(nb).abs() > 1.0 - 1e-5
@@ -1104,19 +1104,19 @@ impl LightBvh {
         n: Vec3,
         memo: &mut LightMemo,
     ) -> (f32, f32) {
+        let (ql, qr) = (&self.query[l], &self.query[r]);
+        // A quad's two halves, both looking small: by power (module docs,
+        // "Quad halves"); cheaper than the memo's lookup, so before it.
+        if self.twin.get(l).copied().unwrap_or(false)
+            && ql.r2 < TWIN_POWER_ANGULAR_SIZE * p.distance_squared(ql.centroid)
+            && qr.r2 < TWIN_POWER_ANGULAR_SIZE * p.distance_squared(qr.centroid)
+        {
+            return (ql.phi, qr.phi);
+        }
         if let Some(v) = memo.cached_child_importances(l, p, n) {
             return v;
         }
         let v = 'refined: {
-            let (ql, qr) = (&self.query[l], &self.query[r]);
-            // A quad's two halves, both looking small: by power (module
-            // docs, "Quad halves").
-            if self.twin.get(l).copied().unwrap_or(false)
-                && ql.r2 < TWIN_POWER_ANGULAR_SIZE * p.distance_squared(ql.centroid)
-                && qr.r2 < TWIN_POWER_ANGULAR_SIZE * p.distance_squared(qr.centroid)
-            {
-                break 'refined (ql.phi, qr.phi);
-            }
             let (cl, cr) = match (ql.importance_inside(p, n), qr.importance_inside(p, n)) {
                 (Some(cl), Some(cr)) => (cl, cr),
                 _ => QueryBounds::importance_pair(ql, qr, p, n),
