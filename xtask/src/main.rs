@@ -36,7 +36,8 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Render converged MIS references (mean + per-pixel variance) into `scenes/refs/`.
+    /// Render converged MIS references (mean + per-pixel variance) into
+    /// `scenes/refs/`, with the BSDF estimator's variance beside them.
     Reference {
         /// Scenes to render (file stems in `scenes/`); all when none are given.
         scenes: Vec<String>,
@@ -49,6 +50,10 @@ enum Command {
         /// Independent batches (seeds) for the variance estimate.
         #[arg(long, default_value_t = 16)]
         batches: usize,
+        /// Keep the MIS references; render only the BSDF estimator's
+        /// variance (the floor of its bias test) into them.
+        #[arg(long)]
+        bsdf_variance_only: bool,
     },
     /// Render regressions (every scene x integrator at equal ray budgets) and
     /// the speed-versus-error report in `target/xtask/report/`.
@@ -72,6 +77,15 @@ enum Command {
         /// spread (the evidence behind the baseline tolerance).
         #[arg(long, default_value_t = 0)]
         seed_spread: usize,
+        /// First seed of the bias test's batches (batch k: seed + k). Other
+        /// values than the default draw the test's null distribution, the
+        /// evidence behind its calibration.
+        #[arg(long, default_value_t = regress::BIAS_SEED)]
+        bias_seed: u64,
+        /// Multiply the bias test's test means by this factor: a deliberate
+        /// bias, to measure the test's power (1: the real test).
+        #[arg(long, default_value_t = 1.0, hide = true)]
+        bias_power_scale: f32,
     },
     /// Speed and memory per generated scene and a generated 1 M-triangle
     /// scene: load time split, bytes/triangle, samples/s, Mrays/s by kind.
@@ -144,11 +158,13 @@ fn main() -> anyhow::Result<()> {
             width,
             spp,
             batches,
+            bsdf_variance_only,
         } => reference::run(&reference::RefArgs {
             scenes,
             width,
             spp,
             batches,
+            bsdf_variance_only,
             scenes_dir: engine::scenes_dir(),
             out_dir: engine::scenes_dir().join("refs"),
         }),
@@ -161,6 +177,8 @@ fn main() -> anyhow::Result<()> {
             scenes,
             integrators,
             seed_spread,
+            bias_seed,
+            bias_power_scale,
         } => {
             let passed = regress::run(&regress::RenderArgs {
                 quick,
@@ -169,6 +187,8 @@ fn main() -> anyhow::Result<()> {
                 scenes,
                 integrators,
                 seed_spread,
+                bias_seed,
+                bias_power_scale,
             })?;
             if !passed {
                 std::process::exit(1);

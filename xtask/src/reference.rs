@@ -1,10 +1,12 @@
 //! `cargo xtask reference [SCENE…]`: converged MIS references with a
 //! per-pixel variance estimate, stored under `scenes/refs/`.
 //!
-//! Per scene three files: `<scene>.exr` (the mean of all batches, linear
+//! Per scene four files: `<scene>.exr` (the mean of all batches, linear
 //! RGB f32, ZIP), `<scene>.var.exr` (the unbiased sample variance of one
 //! *batch mean* across the K batches, so the variance of the stored mean is
-//! `var / K`) and `<scene>.json` (settings, commit, time, spp).
+//! `var / K`), `<scene>.bsdf.var.exr` (the same variance for the BSDF
+//! estimator, whose mean is not kept: see [`EstimatorVariance`]) and
+//! `<scene>.json` (settings, commit, time, spp).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -42,7 +44,38 @@ pub struct RefMeta {
     pub mrays_per_second: f64,
     pub variance_file: String,
     pub variance_meaning: String,
+    /// The BSDF estimator's own variance, for the floor of its bias test.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bsdf_variance: Option<EstimatorVariance>,
 }
+
+/// The per-pixel variance of one batch mean of another estimator than the
+/// reference's, at the reference's size and depth, from independent batches
+/// (independent random numbers, as the reference).
+///
+/// Why: the bias test floors the test render's variance by the reference's
+/// per-sample variance (`regress.rs`), which is MIS's. BSDF sampling of
+/// small bright lights is far noisier and heavy-tailed: at a test's few
+/// thousand samples per block most batches miss the rare light hits, agree
+/// with each other and sit below the mean, and the Welch test rejects an
+/// unbiased render. On Veach's scene with the MIS floor, 10 bias seeds
+/// gave 2–8 rejecting blocks of 64 (mean 5.0, expected 0.64 at α = 0.01),
+/// and 6 of the 10 failed. The BSDF estimator's own per-sample variance,
+/// from 4096 samples per pixel, is the floor that matches it.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct EstimatorVariance {
+    pub integrator: String,
+    pub file: String,
+    pub batches: usize,
+    pub spp_per_batch: u32,
+    pub seed_base: u64,
+    pub commit: String,
+    pub dirty: bool,
+    pub seconds: f64,
+}
+
+/// Seeds of the BSDF variance batches: `REF_SEED_BASE + BSDF_SEED_OFFSET + k`.
+pub const BSDF_SEED_OFFSET: u64 = 500_000;
 
 /// A loaded reference.
 pub struct Reference {
@@ -50,6 +83,8 @@ pub struct Reference {
     pub mean: Img,
     /// Variance of one batch mean; the stored mean's variance is this / K.
     pub batch_var: Img,
+    /// Variance of one BSDF batch mean ([`RefMeta::bsdf_variance`]).
+    pub bsdf_batch_var: Option<Img>,
 }
 
 impl Reference {
@@ -65,9 +100,17 @@ impl Reference {
         .with_context(|| format!("parsing {}", json.display()))?;
         let mean = imageio::read_exr(&dir.join(format!("{scene}.exr")))?;
         let batch_var = imageio::read_exr(&dir.join(&meta.variance_file))?;
+        let bsdf_batch_var = match &meta.bsdf_variance {
+            Some(v) => Some(imageio::read_exr(&dir.join(&v.file))?),
+            None => None,
+        };
+        let size = (mean.width, mean.height);
         anyhow::ensure!(
-            (mean.width, mean.height) == (meta.width as usize, meta.height as usize)
-                && (batch_var.width, batch_var.height) == (mean.width, mean.height),
+            size == (meta.width as usize, meta.height as usize)
+                && (batch_var.width, batch_var.height) == size
+                && bsdf_batch_var
+                    .as_ref()
+                    .is_none_or(|v| (v.width, v.height) == size),
             "reference {scene}: image sizes disagree with {}",
             json.display()
         );
@@ -75,7 +118,37 @@ impl Reference {
             meta,
             mean,
             batch_var,
+            bsdf_batch_var,
         }))
+    }
+
+    /// The per-sample variance of `kind`'s estimator at `width × height`
+    /// (box-downsampled; per pixel of that size, i.e. of one sample's pixel
+    /// mean there), where the reference knows it: MIS (the reference's own)
+    /// and BSDF ([`RefMeta::bsdf_variance`]). `None` for other estimators.
+    pub fn per_sample_variance(
+        &self,
+        kind: IntegratorKind,
+        width: usize,
+        height: usize,
+    ) -> Result<Option<Img>> {
+        let (batch_var, spp_per_batch) = match kind {
+            IntegratorKind::Mis => (&self.batch_var, self.meta.spp_per_batch),
+            IntegratorKind::Bsdf => match (&self.bsdf_batch_var, &self.meta.bsdf_variance) {
+                (Some(v), Some(m)) => (v, m.spp_per_batch),
+                _ => return Ok(None),
+            },
+            _ => return Ok(None),
+        };
+        // A batch mean of n samples per reference pixel averages
+        // n·(ref pixels per pixel here) samples of a pixel here.
+        let per_pixel = (self.meta.width as f64 / width.max(1) as f64).powi(2);
+        let samples = (spp_per_batch as f64 * per_pixel) as f32;
+        let mut var = batch_var.fit_to(width, height, true)?;
+        for p in &mut var.pixels {
+            *p *= samples;
+        }
+        Ok(Some(var))
     }
 
     /// Mean and variance of the mean at `width × height` (box-downsampled).
@@ -114,6 +187,8 @@ pub struct RefArgs {
     pub batches: usize,
     pub scenes_dir: PathBuf,
     pub out_dir: PathBuf,
+    /// Keep the MIS reference and (re)render only the BSDF variance.
+    pub bsdf_variance_only: bool,
 }
 
 pub fn run(args: &RefArgs) -> Result<()> {
@@ -125,6 +200,7 @@ pub fn run(args: &RefArgs) -> Result<()> {
     let per_batch = args.spp.div_ceil(batches as u32).max(1);
     for (name, path) in engine::select_scenes(&args.scenes_dir, &args.scenes)? {
         let scene = engine::load_scene(&path)?;
+        let json = args.out_dir.join(format!("{name}.json"));
         let job = Job {
             kind: IntegratorKind::Mis,
             width: args.width,
@@ -135,52 +211,188 @@ pub fn run(args: &RefArgs) -> Result<()> {
             // numbers: keep them reproducible bit for bit.
             variant: engine::Variant::INDEPENDENT,
         };
+        let mut meta = if args.bsdf_variance_only {
+            let r = Reference::load(&args.out_dir, &name)?.with_context(|| {
+                format!(
+                    "{}: no reference to add the BSDF variance to",
+                    json.display()
+                )
+            })?;
+            r.meta
+        } else {
+            render_mis(&scene, &name, job, batches, per_batch, args, &commit, dirty)?
+        };
+        // The BSDF estimator's variance at the reference's size and depth.
+        let bjob = Job {
+            kind: IntegratorKind::Bsdf,
+            width: meta.width,
+            height: meta.height,
+            max_depth: meta.max_depth,
+            seed: REF_SEED_BASE + BSDF_SEED_OFFSET,
+            ..job
+        };
         eprintln!(
-            "reference {name}: {}x{}, MIS, max depth {}, {batches} batches x {per_batch} spp",
-            job.width, job.height, job.max_depth
+            "BSDF variance {name}: {}x{}, {batches} batches x {per_batch} spp",
+            bjob.width, bjob.height
         );
         let t0 = Instant::now();
-        let b = engine::render_batches(&scene, job, Budget::Spp(per_batch), batches, |k| {
-            let el = t0.elapsed().as_secs_f64();
-            eprintln!(
-                "  batch {k}/{batches}  {el:.0} s, ~{:.0} s left",
-                el / k as f64 * (batches - k) as f64
-            );
-        })?;
-        let seconds = t0.elapsed().as_secs_f64();
-        let var_file = format!("{name}.var.exr");
-        imageio::write_exr(&args.out_dir.join(format!("{name}.exr")), &b.stats.mean())?;
-        imageio::write_exr(&args.out_dir.join(&var_file), &b.stats.batch_variance())?;
-        let meta = RefMeta {
-            scene: name.clone(),
-            integrator: "mis".into(),
-            width: job.width,
-            height: job.height,
-            max_depth: job.max_depth,
-            spp: b.spp,
+        let b = engine::render_batches(&scene, bjob, Budget::Spp(per_batch), batches, |_| {})?;
+        let file = format!("{name}.bsdf.var.exr");
+        imageio::write_exr(&args.out_dir.join(&file), &b.stats.batch_variance())?;
+        meta.bsdf_variance = Some(EstimatorVariance {
+            integrator: "bsdf".into(),
+            file,
             batches,
             spp_per_batch: per_batch,
-            seed_base: REF_SEED_BASE,
+            seed_base: bjob.seed,
             commit: commit.clone(),
             dirty,
-            seconds,
-            rays: b.rays,
-            mrays_per_second: b.rays as f64 / b.elapsed.as_secs_f64().max(1e-9) / 1e6,
-            variance_file: var_file,
-            variance_meaning: format!(
-                "per-pixel unbiased sample variance of one batch mean ({per_batch} spp) over {batches} \
-                 independent seeds; variance of the stored mean = var / {batches}"
-            ),
-        };
-        let json = args.out_dir.join(format!("{name}.json"));
+            seconds: t0.elapsed().as_secs_f64(),
+        });
         std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n")
             .with_context(|| format!("writing {}", json.display()))?;
         eprintln!(
-            "  wrote {} ({seconds:.0} s, {} spp, {:.1} Mrays/s)",
+            "  wrote {} ({:.0} s)",
             json.display(),
-            b.spp,
-            meta.mrays_per_second
+            t0.elapsed().as_secs_f64()
         );
     }
     Ok(())
+}
+
+/// Renders and writes the MIS reference of one scene; returns its metadata.
+#[allow(clippy::too_many_arguments)]
+fn render_mis(
+    scene: &lumis_scene::Scene,
+    name: &str,
+    job: Job,
+    batches: usize,
+    per_batch: u32,
+    args: &RefArgs,
+    commit: &str,
+    dirty: bool,
+) -> Result<RefMeta> {
+    eprintln!(
+        "reference {name}: {}x{}, MIS, max depth {}, {batches} batches x {per_batch} spp",
+        job.width, job.height, job.max_depth
+    );
+    let t0 = Instant::now();
+    let b = engine::render_batches(scene, job, Budget::Spp(per_batch), batches, |k| {
+        let el = t0.elapsed().as_secs_f64();
+        eprintln!(
+            "  batch {k}/{batches}  {el:.0} s, ~{:.0} s left",
+            el / k as f64 * (batches - k) as f64
+        );
+    })?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let var_file = format!("{name}.var.exr");
+    imageio::write_exr(&args.out_dir.join(format!("{name}.exr")), &b.stats.mean())?;
+    imageio::write_exr(&args.out_dir.join(&var_file), &b.stats.batch_variance())?;
+    eprintln!("  MIS: {seconds:.0} s, {} spp", b.spp);
+    Ok(RefMeta {
+        scene: name.to_string(),
+        integrator: "mis".into(),
+        width: job.width,
+        height: job.height,
+        max_depth: job.max_depth,
+        spp: b.spp,
+        batches,
+        spp_per_batch: per_batch,
+        seed_base: REF_SEED_BASE,
+        commit: commit.to_string(),
+        dirty,
+        seconds,
+        rays: b.rays,
+        mrays_per_second: b.rays as f64 / b.elapsed.as_secs_f64().max(1e-9) / 1e6,
+        variance_file: var_file,
+        variance_meaning: format!(
+            "per-pixel unbiased sample variance of one batch mean ({per_batch} spp) over {batches} \
+             independent seeds; variance of the stored mean = var / {batches}"
+        ),
+        bsdf_variance: None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    fn meta(bsdf: Option<EstimatorVariance>) -> RefMeta {
+        RefMeta {
+            scene: "s".into(),
+            integrator: "mis".into(),
+            width: 4,
+            height: 4,
+            max_depth: 8,
+            spp: 64,
+            batches: 16,
+            spp_per_batch: 4,
+            seed_base: REF_SEED_BASE,
+            commit: "c".into(),
+            dirty: false,
+            seconds: 0.0,
+            rays: 0,
+            mrays_per_second: 0.0,
+            variance_file: "s.var.exr".into(),
+            variance_meaning: String::new(),
+            bsdf_variance: bsdf,
+        }
+    }
+
+    /// A batch mean of n samples with per-sample variance σ² has variance
+    /// σ²/n; at half the size a pixel averages 4 reference pixels, so its
+    /// batch mean has σ²/(4n) and one sample of it σ² (to the stratification
+    /// over the 4 sub-pixels, which it ignores).
+    #[test]
+    fn per_sample_variance_undoes_the_batch_and_the_downsampling() {
+        let sigma2 = 3.0f32;
+        let bsdf = EstimatorVariance {
+            integrator: "bsdf".into(),
+            file: "s.bsdf.var.exr".into(),
+            batches: 16,
+            spp_per_batch: 8,
+            seed_base: REF_SEED_BASE + BSDF_SEED_OFFSET,
+            commit: "c".into(),
+            dirty: false,
+            seconds: 0.0,
+        };
+        let r = Reference {
+            meta: meta(Some(bsdf)),
+            mean: Img::new(4, 4),
+            batch_var: Img::from_fn(4, 4, |_, _| Vec3::splat(sigma2 / 4.0)),
+            bsdf_batch_var: Some(Img::from_fn(4, 4, |_, _| Vec3::splat(2.0 * sigma2 / 8.0))),
+        };
+        for (kind, want) in [
+            (IntegratorKind::Mis, sigma2),
+            (IntegratorKind::Bsdf, 2.0 * sigma2),
+        ] {
+            for size in [4, 2, 1] {
+                let v = r.per_sample_variance(kind, size, size).unwrap().unwrap();
+                for p in &v.pixels {
+                    assert!((p.x - want).abs() < 1e-5 * want, "{kind:?} at {size}: {p}");
+                }
+            }
+        }
+        assert!(
+            r.per_sample_variance(IntegratorKind::Nee, 2, 2)
+                .unwrap()
+                .is_none()
+        );
+        let old = Reference {
+            meta: meta(None),
+            bsdf_batch_var: None,
+            ..r
+        };
+        assert!(
+            old.per_sample_variance(IntegratorKind::Bsdf, 2, 2)
+                .unwrap()
+                .is_none()
+        );
+        // References written before the BSDF variance still parse.
+        let json = serde_json::to_string(&meta(None)).unwrap();
+        assert!(!json.contains("bsdf_variance"));
+        let back: RefMeta = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, meta(None));
+    }
 }

@@ -85,6 +85,10 @@ pub struct RenderArgs {
     pub scenes: Vec<String>,
     pub integrators: Vec<String>,
     pub seed_spread: usize,
+    /// First seed of the bias batches ([`BIAS_SEED`] by default).
+    pub bias_seed: u64,
+    /// Factor on the bias test's test means (1 but for power measurements).
+    pub bias_power_scale: f32,
 }
 
 fn scale_to(width: u32, reference: &Reference) -> Result<(u32, u32)> {
@@ -160,6 +164,13 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         let (ref_mean, _) = reference.at(w as usize, h as usize)?;
         let (bw, bh) = scale_to(mode.bias_width, reference)?;
         let (bias_ref_mean, bias_ref_var) = reference.at(bw as usize, bh as usize)?;
+        // The BSDF estimator's per-sample variance of a block mean (per
+        // sample of each of the block's pixels), for its bias test's floor.
+        let bsdf_floor =
+            match reference.per_sample_variance(IntegratorKind::Bsdf, bw as usize, bh as usize)? {
+                Some(v) => Some(v.downsample_variance(mode.bias_block)?),
+                None => None,
+            };
         let max_depth = reference.meta.max_depth;
         let mut runs = Vec::new();
         let mut strip_imgs = vec![ref_mean.clone()];
@@ -243,7 +254,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                 width: bw,
                 height: bh,
                 max_depth,
-                seed: BIAS_SEED,
+                seed: args.bias_seed,
                 variant,
             };
             let b = engine::render_batches(
@@ -258,10 +269,15 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                 bias_ref_mean.downsample(bb)?,
                 bias_ref_var.downsample_variance(bb)?,
             );
-            let (tm, mut tv) = (
+            let (mut tm, mut tv) = (
                 b.stats.mean().downsample(bb)?,
                 b.stats.variance_of_mean().downsample_variance(bb)?,
             );
+            if args.bias_power_scale != 1.0 {
+                for p in &mut tm.pixels {
+                    *p *= args.bias_power_scale;
+                }
+            }
             // A floor under the test's variance, from the reference's.
             //
             // Rare, bright paths — caustics through glass found only by a BSDF
@@ -281,12 +297,29 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
             // rejections; a bias the size of the reference's per-sample noise
             // over √N_test still rejects (unit test
             // `bias_test_accepts_unbiased_and_rejects_biased`).
-            let ref_samples =
-                reference.meta.spp as f64 * (reference.meta.width as f64 / bw as f64).powi(2);
+            //
+            // That last premise fails for BSDF sampling where it must find
+            // small bright lights (Veach's scene): its variance is many times
+            // MIS's there, and with the MIS floor the test rejected 6 of 10
+            // bias seeds (`reference::EstimatorVariance`). So the BSDF test
+            // takes its floor from the BSDF estimator's own per-sample
+            // variance, where the reference has it.
             let test_samples = (b.spp as f64).max(1.0);
-            let floor = (ref_samples / test_samples) as f32;
-            for (t, r) in tv.pixels.iter_mut().zip(&rv.pixels) {
-                *t = t.max(*r * floor);
+            match bsdf_floor.as_ref().filter(|_| kind == IntegratorKind::Bsdf) {
+                Some(per_sample) => {
+                    let inv = (1.0 / test_samples) as f32;
+                    for (t, s) in tv.pixels.iter_mut().zip(&per_sample.pixels) {
+                        *t = t.max(*s * inv);
+                    }
+                }
+                None => {
+                    let ref_samples = reference.meta.spp as f64
+                        * (reference.meta.width as f64 / bw as f64).powi(2);
+                    let floor = (ref_samples / test_samples) as f32;
+                    for (t, r) in tv.pixels.iter_mut().zip(&rv.pixels) {
+                        *t = t.max(*r * floor);
+                    }
+                }
             }
             let outcome = stats::bias_test(
                 &Estimate {
