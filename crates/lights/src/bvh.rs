@@ -368,6 +368,12 @@ impl QueryBounds {
 }
 
 impl QueryBounds {
+    /// Bounds of one triangle: two-sided, one normal (cos θ_o = 1).
+    #[inline]
+    fn is_one_triangle(&self) -> bool {
+        self.two_sided && self.cos_theta_o == 1.0 && self.sin_theta_o == 0.0
+    }
+
     /// [`QueryBounds::importance`] (and each lane of
     /// [`QueryBounds::importance_pair`]) bit for bit, when the receiver is
     /// inside the bounding sphere of a triangle's bounds (two-sided, one
@@ -379,7 +385,7 @@ impl QueryBounds {
     /// spheres, where the pair of the last decision cost two of each.
     #[inline]
     pub fn importance_inside(&self, p: Vec3, n: Vec3) -> Option<f32> {
-        if !(self.two_sided && self.cos_theta_o == 1.0 && self.sin_theta_o == 0.0) {
+        if !self.is_one_triangle() {
             return None;
         }
         if !(p.is_finite() && n.is_finite()) {
@@ -403,18 +409,71 @@ impl QueryBounds {
         })
     }
 
-    /// [`QueryBounds::importance`] of two bounds at once, in the lanes of
-    /// one 4-wide vector (`a`, `b`, `a`, `b`): the descent's every decision
-    /// weighs two siblings, and their five square roots and two divisions
-    /// each were a quarter of an MIS render of veach-mis and many-lights.
+    /// [`QueryBounds::importance`] of two bounds at once (see [`PairQuery`]).
     /// The lanes run the scalar function's operations in its order, so each
     /// result equals it (`importance_pair_is_importance`).
     #[inline]
     pub fn importance_pair(a: &QueryBounds, b: &QueryBounds, p: Vec3, n: Vec3) -> (f32, f32) {
-        let lanes = |f: fn(&QueryBounds) -> f32| {
-            let (x, y) = (f(a), f(b));
-            Vec4::new(x, y, x, y)
-        };
+        PairQuery::new(a, b).importances(p, n)
+    }
+}
+
+/// Two siblings' [`QueryBounds`] field by field, each field a `[left,
+/// right]` pair: the descent's every decision weighs two siblings, and
+/// [`PairQuery::importances`] evaluates both in the lanes of one 4-wide
+/// vector (left, right, left, right). Kept per internal node, so that a
+/// decision loads each field's pair with one 8-byte load instead of
+/// gathering it from two 48-byte records (a sixth of the decision's
+/// instructions on veach-mis). Same size as the two records: 100 bytes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairQuery {
+    cx: [f32; 2],
+    cy: [f32; 2],
+    cz: [f32; 2],
+    d2_min: [f32; 2],
+    r2: [f32; 2],
+    wx: [f32; 2],
+    wy: [f32; 2],
+    wz: [f32; 2],
+    sin_theta_o: [f32; 2],
+    cos_theta_o: [f32; 2],
+    cos_theta_e: [f32; 2],
+    phi: [f32; 2],
+    two_sided: [bool; 2],
+    /// Both siblings are bounds of one triangle (two-sided, one normal),
+    /// for which [`QueryBounds::importance_inside`] may answer.
+    both_triangles: bool,
+}
+
+impl PairQuery {
+    /// The pair (`a` left, `b` right).
+    pub fn new(a: &QueryBounds, b: &QueryBounds) -> PairQuery {
+        let f = |g: fn(&QueryBounds) -> f32| [g(a), g(b)];
+        PairQuery {
+            cx: f(|q| q.centroid.x),
+            cy: f(|q| q.centroid.y),
+            cz: f(|q| q.centroid.z),
+            d2_min: f(|q| q.d2_min),
+            r2: f(|q| q.r2),
+            wx: f(|q| q.w.x),
+            wy: f(|q| q.w.y),
+            wz: f(|q| q.w.z),
+            sin_theta_o: f(|q| q.sin_theta_o),
+            cos_theta_o: f(|q| q.cos_theta_o),
+            cos_theta_e: f(|q| q.cos_theta_e),
+            phi: f(|q| q.phi),
+            two_sided: [a.two_sided, b.two_sided],
+            both_triangles: a.is_one_triangle() && b.is_one_triangle(),
+        }
+    }
+
+    /// [`QueryBounds::importance`] of both siblings at the receiver (`p`,
+    /// unit normal `n` or ZERO), in the lanes (left, right, left, right):
+    /// their five square roots and two divisions each were a quarter of an
+    /// MIS render of veach-mis and many-lights when evaluated one by one.
+    #[inline]
+    pub fn importances(&self, p: Vec3, n: Vec3) -> (f32, f32) {
+        let lanes = |x: [f32; 2]| Vec4::new(x[0], x[1], x[0], x[1]);
         let zero = Vec4::ZERO;
         let one = Vec4::ONE;
         let safe_sqrt = |x: Vec4| x.max(zero).sqrt();
@@ -425,13 +484,13 @@ impl QueryBounds {
         let sin_sub = |sin_a: Vec4, cos_a: Vec4, sin_b: Vec4, cos_b: Vec4| {
             Vec4::select(cos_a.cmpgt(cos_b), zero, sin_a * cos_b - cos_a * sin_b)
         };
-        let vx = Vec4::splat(p.x) - lanes(|q| q.centroid.x);
-        let vy = Vec4::splat(p.y) - lanes(|q| q.centroid.y);
-        let vz = Vec4::splat(p.z) - lanes(|q| q.centroid.z);
+        let vx = Vec4::splat(p.x) - lanes(self.cx);
+        let vy = Vec4::splat(p.y) - lanes(self.cy);
+        let vz = Vec4::splat(p.z) - lanes(self.cz);
         let dc2 = vx * vx + vy * vy + vz * vz;
-        let d2 = dc2.max(lanes(|q| q.d2_min));
+        let d2 = dc2.max(lanes(self.d2_min));
         let inv = one / dc2.sqrt();
-        let r2 = lanes(|q| q.r2);
+        let r2 = lanes(self.r2);
         // `v.normalize_or_zero()` is v·inv where inv is finite and positive.
         let finite = inv.is_finite_mask();
         let unit = finite & inv.cmpgt(zero);
@@ -444,16 +503,17 @@ impl QueryBounds {
         let s2 = r2 * inv * inv;
         let cos_b = Vec4::select(outside, safe_sqrt(one - s2), Vec4::splat(-1.0));
         let sin_b = Vec4::select(outside, safe_sqrt(s2), zero);
-        let mut cos_w = lanes(|q| q.w.x) * wx + lanes(|q| q.w.y) * wy + lanes(|q| q.w.z) * wz;
-        let two_sided = BVec4A::new(a.two_sided, b.two_sided, a.two_sided, b.two_sided);
+        let mut cos_w = lanes(self.wx) * wx + lanes(self.wy) * wy + lanes(self.wz) * wz;
+        let [ta, tb] = self.two_sided;
+        let two_sided = BVec4A::new(ta, tb, ta, tb);
         cos_w = Vec4::select(two_sided, cos_w.abs(), cos_w);
         let sin_w = safe_sqrt(one - cos_w * cos_w);
-        let (sin_o, cos_o) = (lanes(|q| q.sin_theta_o), lanes(|q| q.cos_theta_o));
+        let (sin_o, cos_o) = (lanes(self.sin_theta_o), lanes(self.cos_theta_o));
         let cos_x = cos_sub(sin_w, cos_w, sin_o, cos_o);
         let sin_x = sin_sub(sin_w, cos_w, sin_o, cos_o);
         let cos_p = cos_sub(sin_x, cos_x, sin_b, cos_b);
-        let lit = cos_p.cmpgt(lanes(|q| q.cos_theta_e));
-        let mut importance = lanes(|q| q.phi) * cos_p / d2;
+        let lit = cos_p.cmpgt(lanes(self.cos_theta_e));
+        let mut importance = lanes(self.phi) * cos_p / d2;
         if n != Vec3::ZERO {
             let cos_i = (wx * n.x + wy * n.y + wz * n.z).abs();
             let sin_i = safe_sqrt(one - cos_i * cos_i);
@@ -511,6 +571,9 @@ pub struct LightBvh {
     trail: Vec<u64>,
     /// Per node: its bounds in query form (what the descent reads).
     query: Vec<QueryBounds>,
+    /// Per node: its children's bounds as a [`PairQuery`] (a leaf's entry is
+    /// unused), read by every decision of the descent.
+    pairs: Vec<PairQuery>,
     /// Per light index: the triangle of a triangle light and Φ/A, for the
     /// exact choice between two sibling leaves ([`LightBvh::set_triangles`]).
     triangles: Vec<Option<LeafTriangle>>,
@@ -713,6 +776,7 @@ impl LightBvh {
             nodes: Vec::new(),
             trail: vec![u64::MAX; num_lights],
             query: Vec::new(),
+            pairs: Vec::new(),
             triangles: Vec::new(),
             leaf_range: Vec::new(),
             leaf_light: Vec::new(),
@@ -751,6 +815,18 @@ impl LightBvh {
             .nodes
             .iter()
             .map(|n| QueryBounds::new(&n.bounds))
+            .collect();
+        bvh.pairs = (0..bvh.nodes.len())
+            .map(|i| {
+                let node = &bvh.nodes[i];
+                let r = if node.is_leaf {
+                    i
+                } else {
+                    node.child_or_light as usize
+                };
+                let l = (i + 1).min(bvh.nodes.len() - 1);
+                PairQuery::new(&bvh.query[l], &bvh.query[r])
+            })
             .collect();
         // Leaves in node order, their Φ prefix sums, and each node's range
         // (a subtree of k leaves spans 2k − 1 nodes from its root).
@@ -1117,10 +1193,14 @@ impl LightBvh {
             return v;
         }
         let v = 'refined: {
-            let (cl, cr) = match (ql.importance_inside(p, n), qr.importance_inside(p, n)) {
-                (Some(cl), Some(cr)) => (cl, cr),
-                _ => QueryBounds::importance_pair(ql, qr, p, n),
+            // Node `l − 1` is the parent: the left child follows it.
+            let pair = &self.pairs[l - 1];
+            let inside = if pair.both_triangles {
+                ql.importance_inside(p, n).zip(qr.importance_inside(p, n))
+            } else {
+                None
             };
+            let (cl, cr) = inside.unwrap_or_else(|| pair.importances(p, n));
             let (nl, nr) = (&self.nodes[l], &self.nodes[r]);
             if nl.is_leaf && nr.is_leaf && cl > 0.0 && cr > 0.0 {
                 let tri = |i: u32| self.triangles.get(i as usize).copied().flatten();
