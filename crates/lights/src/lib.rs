@@ -42,7 +42,7 @@ pub mod memo;
 pub mod options;
 pub mod power;
 
-pub use bvh::{LightBounds, LightBvh, QueryBounds};
+pub use bvh::{LightBounds, LightBvh, PairQuery, QueryBounds};
 pub use memo::LightMemo;
 pub use options::{LightOptions, LightSampling, LightSelection, ParseLightOptionError};
 pub use power::PowerSelector;
