@@ -99,7 +99,7 @@ impl Baseline {
     pub fn save(&self, path: &Path) -> Result<()> {
         let mut text = serde_json::to_string_pretty(self)?;
         text.push('\n');
-        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+        crate::write_whole(path, text)
     }
 
     pub fn index(&self) -> BTreeMap<Key, &Entry> {

@@ -279,8 +279,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if let Some(dir) = a.out.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    std::fs::write(&a.out, serde_json::to_string_pretty(&rows)?)
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    crate::write_whole(&a.out, serde_json::to_string_pretty(&rows)?)?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
 }

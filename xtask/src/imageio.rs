@@ -120,10 +120,20 @@ pub fn write_exr(path: &Path, img: &Img) -> Result<()> {
             (p.x, p.y, p.z)
         }),
     );
+    // Whole or not at all: a temporary file beside it, then a rename.
+    let tmp = temporary_beside(path);
     Image::from_layer(layer)
         .write()
-        .to_file(path)
-        .with_context(|| format!("writing {}", path.display()))
+        .to_file(&tmp)
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+}
+
+/// `path` with `.tmp` appended to its file name.
+pub fn temporary_beside(path: &Path) -> std::path::PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    path.with_file_name(name)
 }
 
 /// Reads the first RGB(A) layer of an EXR as linear RGB.

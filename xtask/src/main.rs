@@ -5,7 +5,7 @@
 //! - `cargo xtask render [--quick] [--bless] [--update-docs]` runs the render
 //!   regressions and writes the speed-versus-error report.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Parser, Subcommand};
 
@@ -137,6 +137,16 @@ impl BenchCli {
             big_rings: self.big_rings.max(2),
         }
     }
+}
+
+/// Writes `contents` to `path` whole or not at all: into a temporary file
+/// beside it ([`imageio::temporary_beside`]), then renamed over it, so an
+/// interrupted run never leaves half a reference, baseline or scene.
+pub fn write_whole(path: &Path, contents: impl AsRef<[u8]>) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let tmp = imageio::temporary_beside(path);
+    std::fs::write(&tmp, contents).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
 }
 
 /// The workspace root: the parent of this crate's directory.

@@ -220,7 +220,11 @@ pub fn run(args: &RefArgs) -> Result<()> {
             })?;
             r.meta
         } else {
-            render_mis(&scene, &name, job, batches, per_batch, args, &commit, dirty)?
+            let meta = render_mis(&scene, &name, job, batches, per_batch, args, &commit, dirty)?;
+            // The MIS reference is the long part: keep it described on disk
+            // before the BSDF batches start, in case they are interrupted.
+            crate::write_whole(&json, serde_json::to_string_pretty(&meta)? + "\n")?;
+            meta
         };
         // The BSDF estimator's variance at the reference's size and depth.
         let bjob = Job {
@@ -249,8 +253,7 @@ pub fn run(args: &RefArgs) -> Result<()> {
             dirty,
             seconds: t0.elapsed().as_secs_f64(),
         });
-        std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n")
-            .with_context(|| format!("writing {}", json.display()))?;
+        crate::write_whole(&json, serde_json::to_string_pretty(&meta)? + "\n")?;
         eprintln!(
             "  wrote {} ({:.0} s)",
             json.display(),

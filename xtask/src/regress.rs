@@ -164,13 +164,18 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         let (ref_mean, _) = reference.at(w as usize, h as usize)?;
         let (bw, bh) = scale_to(mode.bias_width, reference)?;
         let (bias_ref_mean, bias_ref_var) = reference.at(bw as usize, bh as usize)?;
-        // The BSDF estimator's per-sample variance of a block mean (per
-        // sample of each of the block's pixels), for its bias test's floor.
-        let bsdf_floor =
-            match reference.per_sample_variance(IntegratorKind::Bsdf, bw as usize, bh as usize)? {
-                Some(v) => Some(v.downsample_variance(mode.bias_block)?),
-                None => None,
-            };
+        // Per-sample variances of a block mean (per sample of each of the
+        // block's pixels), the floors of the bias tests (see below): MIS's,
+        // and the BSDF estimator's own where the reference has it.
+        let floor_of = |kind| -> Result<Option<imageio::Img>> {
+            reference
+                .per_sample_variance(kind, bw as usize, bh as usize)?
+                .map(|v| v.downsample_variance(mode.bias_block))
+                .transpose()
+        };
+        let mis_floor = floor_of(IntegratorKind::Mis)?
+            .context("the reference has no MIS per-sample variance")?;
+        let bsdf_floor = floor_of(IntegratorKind::Bsdf)?;
         let max_depth = reference.meta.max_depth;
         let mut runs = Vec::new();
         let mut strip_imgs = vec![ref_mean.clone()];
@@ -304,22 +309,13 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
             // bias seeds (`reference::EstimatorVariance`). So the BSDF test
             // takes its floor from the BSDF estimator's own per-sample
             // variance, where the reference has it.
-            let test_samples = (b.spp as f64).max(1.0);
-            match bsdf_floor.as_ref().filter(|_| kind == IntegratorKind::Bsdf) {
-                Some(per_sample) => {
-                    let inv = (1.0 / test_samples) as f32;
-                    for (t, s) in tv.pixels.iter_mut().zip(&per_sample.pixels) {
-                        *t = t.max(*s * inv);
-                    }
-                }
-                None => {
-                    let ref_samples = reference.meta.spp as f64
-                        * (reference.meta.width as f64 / bw as f64).powi(2);
-                    let floor = (ref_samples / test_samples) as f32;
-                    for (t, r) in tv.pixels.iter_mut().zip(&rv.pixels) {
-                        *t = t.max(*r * floor);
-                    }
-                }
+            let per_sample = match (&bsdf_floor, kind) {
+                (Some(bsdf), IntegratorKind::Bsdf) => bsdf,
+                _ => &mis_floor,
+            };
+            let inv_test_samples = (1.0 / (b.spp as f64).max(1.0)) as f32;
+            for (t, s) in tv.pixels.iter_mut().zip(&per_sample.pixels) {
+                *t = t.max(*s * inv_test_samples);
             }
             let outcome = stats::bias_test(
                 &Estimate {

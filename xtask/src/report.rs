@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::baseline::{Entry, Failure, RATIO_TOLERANCE, SLOPE_MAX};
 use crate::plot::{self, ConvergencePlot, Series};
@@ -264,8 +264,7 @@ pub fn write_markdown(dir: &Path, sum: &RunSummary) -> Result<()> {
         md.push_str(&scene_table_md(s));
         md.push('\n');
     }
-    let p = dir.join("report.md");
-    std::fs::write(&p, md).with_context(|| format!("writing {}", p.display()))
+    crate::write_whole(&dir.join("report.md"), md)
 }
 
 fn esc(s: &str) -> String {
@@ -371,8 +370,7 @@ pub fn write_html(dir: &Path, sum: &RunSummary) -> Result<()> {
         h.push_str(&md_table_to_html(&scene_table_md(s)));
     }
     h.push_str("</body></html>\n");
-    let p = dir.join("index.html");
-    std::fs::write(&p, h).with_context(|| format!("writing {}", p.display()))
+    crate::write_whole(&dir.join("index.html"), h)
 }
 
 #[cfg(test)]
