@@ -1,6 +1,11 @@
 //! Traversal timing on a 1.3 M-triangle bumpy sphere (one thread, thread CPU
 //! time): `cargo run --release -p lumis-geometry --example trace`.
 //! `TRACE_PRESET=medium|slow|very_slow`, `TRACE_REPS=n`, `TRACE_SUB=n`.
+//! `TRACE_DUMP=prefix` also writes the mesh (`prefix.tris.f32`: nine
+//! little-endian `f32` per triangle) and the two ray sets
+//! (`prefix.incoherent.f32`, `prefix.camera.f32`: origin, direction, `t_max`,
+//! seven `f32` per ray), so another ray tracer can be timed on the very same
+//! triangles and rays.
 use glam::Vec3;
 use lumis_geometry::test_util::bumpy_sphere;
 use lumis_geometry::{Accel, Ray, TriangleMesh, spawn_ray};
@@ -48,6 +53,38 @@ fn camera(mesh: &TriangleMesh, res: u32) -> Vec<Ray> {
     rays
 }
 
+/// Writes `values` as little-endian `f32` to `path` (a temporary file, then
+/// a rename, so an interrupted dump leaves no half file).
+fn write_f32s(path: &str, values: impl Iterator<Item = f32>) {
+    let bytes: Vec<u8> = values.flat_map(f32::to_le_bytes).collect();
+    let tmp = format!("{path}.tmp");
+    std::fs::write(&tmp, bytes)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .unwrap_or_else(|e| {
+            eprintln!("error: cannot write {path}: {e}");
+            std::process::exit(1)
+        });
+    eprintln!("wrote {path}");
+}
+
+/// The `TRACE_DUMP` files (module docs).
+fn dump(prefix: &str, mesh: &TriangleMesh, inc: &[Ray], cam: &[Ray]) {
+    let tris = (0..mesh.len() as u32)
+        .flat_map(|p| mesh.vertices(p))
+        .flat_map(|v| v.to_array());
+    write_f32s(&format!("{prefix}.tris.f32"), tris);
+    let rays = |rays: &[Ray]| {
+        rays.iter()
+            .flat_map(|r| {
+                let (o, d) = (r.origin, r.dir);
+                [o.x, o.y, o.z, d.x, d.y, d.z, r.t_max]
+            })
+            .collect::<Vec<f32>>()
+    };
+    write_f32s(&format!("{prefix}.incoherent.f32"), rays(inc).into_iter());
+    write_f32s(&format!("{prefix}.camera.f32"), rays(cam).into_iter());
+}
+
 fn main() {
     let params = match std::env::var("TRACE_PRESET").as_deref() {
         Ok("medium") => BvhBuildParams::medium_build(),
@@ -79,6 +116,9 @@ fn main() {
     );
     let inc = incoherent(&mesh, 100_000);
     let cam = camera(&mesh, 256);
+    if let Ok(prefix) = std::env::var("TRACE_DUMP") {
+        dump(&prefix, &mesh, &inc, &cam);
+    }
     // A checksum of every closest hit (triangle and the bits of t), to check
     // that a traversal change returns the same hits.
     let sum = inc.iter().chain(&cam).fold(0u64, |s, r| {
