@@ -73,16 +73,15 @@ fn dump(prefix: &str, mesh: &TriangleMesh, inc: &[Ray], cam: &[Ray]) {
         .flat_map(|p| mesh.vertices(p))
         .flat_map(|v| v.to_array());
     write_f32s(&format!("{prefix}.tris.f32"), tris);
-    let rays = |rays: &[Ray]| {
-        rays.iter()
-            .flat_map(|r| {
-                let (o, d) = (r.origin, r.dir);
-                [o.x, o.y, o.z, d.x, d.y, d.z, r.t_max]
-            })
-            .collect::<Vec<f32>>()
+    let row = |r: &Ray| {
+        let (o, d) = (r.origin, r.dir);
+        [o.x, o.y, o.z, d.x, d.y, d.z, r.t_max]
     };
-    write_f32s(&format!("{prefix}.incoherent.f32"), rays(inc).into_iter());
-    write_f32s(&format!("{prefix}.camera.f32"), rays(cam).into_iter());
+    write_f32s(
+        &format!("{prefix}.incoherent.f32"),
+        inc.iter().flat_map(row),
+    );
+    write_f32s(&format!("{prefix}.camera.f32"), cam.iter().flat_map(row));
 }
 
 fn main() {

@@ -816,15 +816,15 @@ impl LightBvh {
             .iter()
             .map(|n| QueryBounds::new(&n.bounds))
             .collect();
-        bvh.pairs = (0..bvh.nodes.len())
-            .map(|i| {
-                let node = &bvh.nodes[i];
-                let r = if node.is_leaf {
-                    i
+        // The left child follows its parent; a leaf's unused entry pairs
+        // its own bounds.
+        bvh.pairs = (bvh.nodes.iter().enumerate())
+            .map(|(i, node)| {
+                let (l, r) = if node.is_leaf {
+                    (i, i)
                 } else {
-                    node.child_or_light as usize
+                    (i + 1, node.child_or_light as usize)
                 };
-                let l = (i + 1).min(bvh.nodes.len() - 1);
                 PairQuery::new(&bvh.query[l], &bvh.query[r])
             })
             .collect();
