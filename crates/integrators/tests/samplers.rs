@@ -170,10 +170,14 @@ fn form_factor_with_both_samplers() {
 /// Renders with different seeds are independent randomisations: in the
 /// form-factor scene (the same expected value in every pixel) the pixel values of two
 /// replicas are uncorrelated (Pearson's r ~ N(0, 1/n); Šidák-corrected
-/// bound), and they are not identical.
+/// bound), and they are not identical. The lamp is higher than in
+/// `form_factor_with_both_samplers`: at 0.8 it fills enough of the floor
+/// point's sky to be cosine-sampled as one quad, which makes NEE exact
+/// there (every sample is Φ·ρ·L/π), and pixel values that differ only by
+/// rounding are not independent randomisations.
 #[test]
 fn replicas_with_different_seeds_are_independent() {
-    let (scene, _) = square_light_floor(1.0, 0.8, 3.0, 0.7, 1e-3);
+    let (scene, _) = square_light_floor(1.0, 1.5, 3.0, 0.7, 1e-3);
     let pairs = [(1u64, 2u64), (7, 8), (100, 1100)];
     let tests = pairs.len() * SamplerKind::ALL.len() * IntegratorKind::ALL.len();
     let z = Normal::standard()

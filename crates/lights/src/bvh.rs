@@ -63,6 +63,37 @@
 //! The rule is a function of the receiver and the node, so `pmf` takes the
 //! same branch as the descent, and every half keeps a positive probability.
 //!
+//! # Whole quads
+//! Where a quad lamp fills the receiver's sky, its two halves are not
+//! chosen between at all: [`LightBvh::sample_reusing_whole`] stops at the
+//! node above them and the light sampler draws one cosine-distributed
+//! direction through the whole quad
+//! (`lumis_sampling::projected_triangle::CosineSectors::new_quad`, or
+//! `new_clipped_quad` for its part above the receiver's horizon), whose
+//! density is the node's probability times cos θ (1 − (1 − Φ/A⁺)^k)/Φ with
+//! the quad's Φ and A⁺; [`LightBvh::pmf_whole`] stops at the same node by
+//! the same test ([`LightBvh::whole_quad`]: the rules by which one triangle
+//! is cosine-sampled, applied to the quad) for the density of a hit.
+//!
+//! Choosing a half first (in proportion to its Φ) and cosine-sampling it
+//! gives each direction nearly the same density, but splits the point's 2D
+//! strata between the halves, and the half without the receiver's zenith
+//! misses some of its tries, which then take unstratified numbers; with the
+//! quad whole and the zenith inside it every first try hits (A⁺ = Φ). Where
+//! the quad crosses the receiver's plane, a half too small to be
+//! cosine-sampled on its own was sampled as a spherical triangle, below the
+//! horizon too, where its samples carry nothing. And one set of four or
+//! five sectors costs less than two triangles' five edges, their
+//! importances and their decision.
+//!
+//! Measured (session 16 of wave 3): relMSE at 128², 64 spp, depth 8, seeds
+//! 21–36, huge-lamp 9.42e-5 → 8.29e-5 (sobol, −12 %) and 4.52e-4 → 4.24e-4
+//! (independent, −6 %), large-light 1.92e-4 → 1.83e-4 (−5 %) and 6.48e-4 →
+//! 6.37e-4 (−2 %); time at 256², 64 spp, 2 threads: see the note of that
+//! session (huge-lamp ×0.85, large-light ×0.88; the quad test costs the
+//! small-light box and the default scene, whose quads are small, about
+//! 1.5 %).
+//!
 //! # Two-sided emitters
 //! Triangles emit on both sides, so their normal cone is a cone of lines:
 //! when bounds are merged the axis of a two-sided operand may be flipped to
@@ -561,7 +592,14 @@ struct Node {
     /// Leaf: the light index; interior: the index of the right child.
     child_or_light: u32,
     is_leaf: bool,
+    /// Interior node whose children are a convex quad's halves: its index
+    /// in `LightBvh::quads` (`NO_QUAD` otherwise; set by
+    /// [`LightBvh::set_triangles`]).
+    quad: u32,
 }
+
+/// [`Node::quad`] of a node that is no quad.
+const NO_QUAD: u32 = u32::MAX;
 
 /// The light BVH (see the module documentation).
 #[derive(Clone, Debug, Default)]
@@ -590,6 +628,57 @@ pub struct LightBvh {
     /// leaves in one plane with one radiance, a quad's halves (module docs,
     /// "Quad halves"; set by [`LightBvh::set_triangles`]).
     twin: Vec<bool>,
+    /// The convex quads whose halves are sibling leaves (`Node::quad`),
+    /// sampled whole where they fill the receiver's sky (module docs,
+    /// "Whole quads").
+    quads: Vec<QuadLamp>,
+}
+
+/// A convex quad lamp made of two sibling triangle leaves (module docs,
+/// "Whole quads").
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct QuadLamp {
+    /// Its corners, in order around it.
+    corners: [Vec3; 4],
+    /// The corners' centroid and the largest squared distance from it to
+    /// a corner: the bounding sphere of [`crate::angular_size`]'s test.
+    centroid: Vec3,
+    r2: f32,
+    /// Unit normal of its plane, and the largest squared length of its
+    /// sides and diagonals (the scale of [`crate::MIN_PLANE_DISTANCE`]).
+    normal: Vec3,
+    edge2: f32,
+    /// The halves' light indices, left leaf first.
+    halves: [u32; 2],
+}
+
+/// What a descent that samples quads whole ([`LightBvh::sample_reusing_whole`])
+/// chose: plain data, so that the light sample's hot path stays as lean as
+/// [`LightBvh::sample_reusing`]'s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Chosen {
+    /// The light chosen, or with `whole_quad` the node above the halves of
+    /// a quad lamp to sample whole by the receiver's cosine (its halves,
+    /// normal and sectors from [`LightBvh::whole_quad_at`]).
+    pub index: u32,
+    /// Its probability.
+    pub pmf: f32,
+    /// The rescaled point coordinate (as [`LightBvh::sample_reusing`]
+    /// returns it).
+    pub u: f32,
+    /// `index` is a quad's node, not a light.
+    pub whole_quad: bool,
+}
+
+/// The selection density that goes with [`Chosen`] for one light
+/// ([`LightBvh::pmf_whole`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Selected {
+    /// The light is selected with this probability.
+    Light(f32),
+    /// The light is a half of a quad sampled whole: the node above the
+    /// halves (see [`LightBvh::whole_quad_at`]) and its probability.
+    WholeQuad { node: u32, pmf: f32 },
 }
 
 /// (r/d)² of both halves' bounding spheres below which a quad's two halves
@@ -669,6 +758,37 @@ fn opens_truncation(pmf: f32, pl: f32) -> bool {
     !(pmf >= TRUNCATE_BELOW_PROBABILITY && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY)
 }
 
+/// The corners, in order around it, of the quad that triangles `a` and `b`
+/// make when they share an edge (two vertices at the same bits) and lie on
+/// opposite sides of it, if that quad is convex with every corner turning
+/// by at least 1e-3 (sine) — a margin far above the halves' allowed
+/// non-planarity (1e-5), so that the quad seen from any receiver is a
+/// convex spherical polygon, as `CosineSectors::new_quad` needs.
+fn convex_quad(a: [Vec3; 3], b: [Vec3; 3]) -> Option<[Vec3; 4]> {
+    let bits = |x: Vec3| x.to_array().map(f32::to_bits);
+    let in_a = |x: Vec3| a.iter().position(|&y| bits(y) == bits(x));
+    let shared: Vec<usize> = b.iter().filter_map(|&x| in_a(x)).collect();
+    let &[s0, s1] = shared.as_slice() else {
+        return None;
+    };
+    // The edge a[k] → a[k + 1] is the shared one; a[k + 2] is a's own corner.
+    let k = if (s0 + 1) % 3 == s1 { s0 } else { s1 };
+    let b_own = *b.iter().find(|&&x| in_a(x).is_none())?;
+    let corners = [a[(k + 1) % 3], a[(k + 2) % 3], a[k], b_own];
+    let normal = (a[1] - a[0]).cross(a[2] - a[0]);
+    let mut sign = 0.0f32;
+    for j in 0..4 {
+        let e0 = corners[(j + 1) % 4] - corners[j];
+        let e1 = corners[(j + 2) % 4] - corners[(j + 1) % 4];
+        let turn = e0.cross(e1).dot(normal) / (e0.length() * e1.length() * normal.length());
+        if !(turn.abs() >= 1e-3) || turn * sign < 0.0 {
+            return None;
+        }
+        sign = turn;
+    }
+    Some(corners)
+}
+
 /// [`LightBvh::sample_reusing`] takes a decision from the point's
 /// coordinate while the path's probability times the decision's smaller
 /// side is at least this (2^-29): the coordinate's resolution, 2^-53 over
@@ -731,6 +851,7 @@ fn build_into(
             bounds: b,
             child_or_light: light,
             is_leaf: true,
+            quad: NO_QUAD,
         };
         return b;
     }
@@ -755,6 +876,7 @@ fn build_into(
         bounds: b,
         child_or_light: right_base,
         is_leaf: false,
+        quad: NO_QUAD,
     };
     b
 }
@@ -783,6 +905,7 @@ impl LightBvh {
             leaf_cdf: Vec::new(),
             leaf_of_light: vec![u32::MAX; num_lights],
             twin: Vec::new(),
+            quads: Vec::new(),
         };
         if items.is_empty() {
             return bvh;
@@ -791,6 +914,7 @@ impl LightBvh {
             bounds: items[0].1,
             child_or_light: 0,
             is_leaf: true,
+            quad: NO_QUAD,
         };
         bvh.nodes = vec![placeholder; 2 * items.len() - 1];
         build_into(&mut items, &mut bvh.nodes, 0, 0, None);
@@ -1024,6 +1148,26 @@ impl LightBvh {
         u_reuse: f32,
         memo: &mut LightMemo,
     ) -> Option<(u32, f32, f32)> {
+        let c = self.sample_reusing_whole(p, n, u_sel, u_reuse, false, memo)?;
+        debug_assert!(!c.whole_quad, "not asked for");
+        Some((c.index, c.pmf, c.u))
+    }
+
+    /// [`LightBvh::sample_reusing`], but with `whole_quads` a quad lamp that
+    /// [`LightBvh::whole_quad`] samples whole from the receiver ends the
+    /// descent at the node above its halves (module docs, "Whole quads"):
+    /// the choice between them is left to the direction sampled.
+    /// [`LightBvh::pmf_whole`] is the matching density.
+    #[inline(always)]
+    pub fn sample_reusing_whole(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        u_sel: Vec2,
+        u_reuse: f32,
+        whole_quads: bool,
+        memo: &mut LightMemo,
+    ) -> Option<Chosen> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -1038,17 +1182,36 @@ impl LightBvh {
             let node = &self.nodes[i];
             if node.is_leaf {
                 if i > 0 || self.query[i].importance(p, n) > 0.0 {
-                    return Some((node.child_or_light, pmf, unit_f32(u)));
+                    return Some(Chosen {
+                        index: node.child_or_light,
+                        pmf,
+                        u: unit_f32(u),
+                        whole_quad: false,
+                    });
                 }
                 return None;
             }
             if truncatable && self.truncates(i, p) {
-                if reusing {
-                    let (light, q, rest) = self.choose_by_power_reusing(i, u);
-                    return Some((light, pmf * q, unit_f32(rest)));
-                }
-                let (light, q) = self.choose_by_power(i, stream.next_f64());
-                return Some((light, pmf * q, unit_f32(u)));
+                let (light, q, rest) = if reusing {
+                    self.choose_by_power_reusing(i, u)
+                } else {
+                    let (light, q) = self.choose_by_power(i, stream.next_f64());
+                    (light, q, u)
+                };
+                return Some(Chosen {
+                    index: light,
+                    pmf: pmf * q,
+                    u: unit_f32(rest),
+                    whole_quad: false,
+                });
+            }
+            if whole_quads && node.quad != NO_QUAD && self.whole_quad(i, p, n, memo).is_some() {
+                return Some(Chosen {
+                    index: i as u32,
+                    pmf,
+                    u: unit_f32(u),
+                    whole_quad: true,
+                });
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n, memo);
@@ -1083,11 +1246,30 @@ impl LightBvh {
     /// the receiver's light sample used.
     #[inline]
     pub fn pmf(&self, p: Vec3, n: Vec3, light: u32, memo: &mut LightMemo) -> f32 {
+        match self.pmf_whole(p, n, light, false, memo) {
+            Selected::Light(pmf) => pmf,
+            Selected::WholeQuad { .. } => 0.0, // not asked for
+        }
+    }
+
+    /// The density of `light` under [`LightBvh::sample_reusing_whole`] with
+    /// the same `whole_quads`: its probability, or, for a half of a quad
+    /// sampled whole from the receiver, the probability of the node above
+    /// the halves and the quad's sectors.
+    #[inline]
+    pub fn pmf_whole(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        light: u32,
+        whole_quads: bool,
+        memo: &mut LightMemo,
+    ) -> Selected {
         let Some(&trail) = self.trail.get(light as usize) else {
-            return 0.0;
+            return Selected::Light(0.0);
         };
         if trail == u64::MAX || self.nodes.is_empty() {
-            return 0.0;
+            return Selected::Light(0.0);
         }
         let mut bits = trail;
         let mut pmf = 1.0f32;
@@ -1097,18 +1279,24 @@ impl LightBvh {
             let node = &self.nodes[i];
             if node.is_leaf {
                 if i > 0 || self.query[i].importance(p, n) > 0.0 {
-                    return pmf;
+                    return Selected::Light(pmf);
                 }
-                return 0.0;
+                return Selected::Light(0.0);
             }
             if truncatable && self.truncates(i, p) {
-                return pmf * self.power_share_in(i, light);
+                return Selected::Light(pmf * self.power_share_in(i, light));
+            }
+            if whole_quads && node.quad != NO_QUAD && self.whole_quad(i, p, n, memo).is_some() {
+                return Selected::WholeQuad {
+                    node: i as u32,
+                    pmf,
+                };
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n, memo);
             let total = cl + cr;
             if !(total > 0.0) {
-                return 0.0;
+                return Selected::Light(0.0);
             }
             let pl = cl / total;
             truncatable |= opens_truncation(pmf, pl);
@@ -1164,6 +1352,127 @@ impl LightBvh {
                 self.twin[l] = coplanar && a.phi_per_area == b.phi_per_area;
             }
         }
+        // The twins that form a convex quad, to be sampled whole.
+        self.quads.clear();
+        for i in 0..self.nodes.len() {
+            self.nodes[i].quad = NO_QUAD;
+            let l = i + 1;
+            if self.nodes[i].is_leaf || !self.twin.get(l).copied().unwrap_or(false) {
+                continue;
+            }
+            let r = self.nodes[i].child_or_light as usize;
+            let halves = [self.nodes[l].child_or_light, self.nodes[r].child_or_light];
+            let tri = |j: u32| self.triangles.get(j as usize).copied().flatten();
+            let (Some(a), Some(b)) = (tri(halves[0]), tri(halves[1])) else {
+                continue;
+            };
+            if let Some(corners) = convex_quad(a.v, b.v) {
+                let centroid = (corners[0] + corners[1] + corners[2] + corners[3]) * 0.25;
+                let r2 = corners
+                    .iter()
+                    .map(|&c| c.distance_squared(centroid))
+                    .fold(0.0, f32::max);
+                let normal = (corners[2] - corners[0])
+                    .cross(corners[3] - corners[1])
+                    .normalize_or_zero();
+                let mut edge2 = 0.0f32;
+                for j in 0..4 {
+                    for k in j + 1..4 {
+                        edge2 = edge2.max(corners[j].distance_squared(corners[k]));
+                    }
+                }
+                self.nodes[i].quad = self.quads.len() as u32;
+                self.quads.push(QuadLamp {
+                    corners,
+                    centroid,
+                    r2,
+                    normal,
+                    edge2,
+                    halves,
+                });
+            }
+        }
+    }
+
+    /// The quad lamp below node `node` as [`Chosen`] (`whole_quad`) and
+    /// [`Selected::WholeQuad`] name it, from the receiver (`p`, `n`) they
+    /// were asked for: its halves' light indices (left leaf first), and the
+    /// normal of the hemisphere sampled and the quad's sectors (kept in
+    /// `memo`, which the descent filled); `None` for a node that is not
+    /// sampled whole from there.
+    #[inline]
+    pub fn whole_quad_at<'m>(
+        &self,
+        node: u32,
+        p: Vec3,
+        n: Vec3,
+        memo: &'m mut LightMemo,
+    ) -> Option<([u32; 2], &'m (Vec3, CosineSectors))> {
+        let i = node as usize;
+        let quad = self.nodes.get(i)?.quad;
+        let seen = self.whole_quad(i, p, n, memo)?;
+        Some((self.quads[quad as usize].halves, seen))
+    }
+
+    /// Whether the quad lamp below interior node `i` is sampled whole from
+    /// the receiver (`p`, unit normal `n`), and then the normal of the
+    /// hemisphere sampled and the quad's sectors (module docs, "Whole
+    /// quads"), by the rules of `LightSampler::cosine_decision` for one
+    /// triangle:
+    /// - the quad wholly above the receiver's plane (on either side, each
+    ///   corner by the margin [`crate::COSINE_MIN_ELEVATION`]), of angular
+    ///   size at least [`crate::COSINE_MIN_ANGULAR_SIZE_WHOLE`] and form
+    ///   factor at least [`crate::MIN_COSINE_FORM_FACTOR`], about the
+    ///   normal facing it;
+    /// - else its part on `n`'s side, clipped at the receiver's horizon,
+    ///   with form factor at least [`crate::MIN_CLIPPED_COSINE_FORM_FACTOR`],
+    ///   unless the receiver is near the quad's plane (closer than
+    ///   [`crate::MIN_PLANE_DISTANCE`] of its longest diagonal or side).
+    ///
+    /// A pure function of the node and the receiver, so the descents and
+    /// `pmf_whole` agree; kept in `memo`.
+    #[inline(always)]
+    fn whole_quad<'m>(
+        &self,
+        i: usize,
+        p: Vec3,
+        n: Vec3,
+        memo: &'m mut LightMemo,
+    ) -> Option<&'m (Vec3, CosineSectors)> {
+        let q = self.quads.get(self.nodes[i].quad as usize)?;
+        // The cheap exit first, as `LightSampler::cosine_decision` takes it
+        // (a small quad lamp, the usual one, goes no further): (r/d)² < s
+        // without the division (s < 1, so d > r).
+        let d2 = p.distance_squared(q.centroid);
+        if q.r2 < crate::COSINE_MIN_ANGULAR_SIZE * d2 || n == Vec3::ZERO {
+            return None;
+        }
+        memo.whole_quad(i as u32, p, n, || Self::whole_quad_seen(q, d2, p, n))
+    }
+
+    /// [`LightBvh::whole_quad`]'s answer past its cheap exit, not kept; `d2`
+    /// is the squared distance from `p` to the quad's centroid.
+    #[inline(never)]
+    fn whole_quad_seen(q: &QuadLamp, d2: f32, p: Vec3, n: Vec3) -> Option<(Vec3, CosineSectors)> {
+        let size = if d2 > q.r2 { q.r2 / d2 } else { f32::INFINITY };
+        let up = if n.dot(q.centroid - p) >= 0.0 { n } else { -n };
+        let above = q.corners.iter().all(|&c| {
+            let d = c - p;
+            up.dot(d) > crate::COSINE_MIN_ELEVATION * d.length()
+        });
+        if above {
+            if size < crate::COSINE_MIN_ANGULAR_SIZE_WHOLE {
+                return None;
+            }
+            let sectors = CosineSectors::new_quad(q.corners, p, up)?;
+            return (sectors.phi >= crate::MIN_COSINE_FORM_FACTOR * PI).then_some((up, sectors));
+        }
+        let h = q.normal.dot(p - q.corners[0]);
+        if !(h * h >= crate::MIN_PLANE_DISTANCE * crate::MIN_PLANE_DISTANCE * q.edge2) {
+            return None;
+        }
+        let sectors = CosineSectors::new_clipped_quad(q.corners, p, n)?;
+        (sectors.phi >= crate::MIN_CLIPPED_COSINE_FORM_FACTOR * PI).then_some((n, sectors))
     }
 
     /// Importances of the children `l`, `r` of an interior node: their

@@ -29,7 +29,8 @@ use glam::{Vec2, Vec3};
 use lumis_geometry::TriangleMesh;
 use lumis_materials::{Material, Rgb};
 use lumis_sampling::projected_triangle::{
-    CosineSectors, cosine_in_triangle_pdf, sample_cosine_in_triangle, triangle_above_plane,
+    CosineSectors, cosine_in_triangle_pdf, sample_cosine_in_quad, sample_cosine_in_triangle,
+    triangle_above_plane,
 };
 use lumis_sampling::spherical_triangle::{
     bilinear_pdf, cosine_warp_weights, in_f64, invert_spherical_triangle_sample, sample_bilinear,
@@ -42,7 +43,7 @@ pub mod memo;
 pub mod options;
 pub mod power;
 
-pub use bvh::{LightBounds, LightBvh, PairQuery, QueryBounds};
+pub use bvh::{Chosen, LightBounds, LightBvh, PairQuery, QueryBounds, Selected};
 pub use memo::LightMemo;
 pub use options::{LightOptions, LightSampling, LightSelection, ParseLightOptionError};
 pub use power::PowerSelector;
@@ -490,12 +491,97 @@ impl LightSampler {
         u_pt: Vec2,
         memo: &mut LightMemo,
     ) -> Option<LightSample> {
-        let (light, pmf, u_pt) = self.select_reusing(opts, sp, u_sel, u_pt, memo)?;
+        let (light, pmf, u_pt) = if Self::whole_quads(opts, sp) {
+            let c = (self.bvh).sample_reusing_whole(sp.p, sp.ns, u_sel, u_pt.y, true, memo)?;
+            let u_pt = Vec2::new(u_pt.x, c.u);
+            if c.whole_quad {
+                let (halves, (up, sectors)) = self.bvh.whole_quad_at(c.index, sp.p, sp.ns, memo)?;
+                return self.sample_quad_cosine(mesh, sp, halves, c.pmf, *up, sectors, u_pt);
+            }
+            (c.index, c.pmf, u_pt)
+        } else {
+            self.select_reusing(opts, sp, u_sel, u_pt, memo)?
+        };
         if !(pmf > 0.0) {
             return None;
         }
         let &Light::Triangle { prim } = self.lights.get(light as usize)?;
         self.sample_triangle(opts, mesh, sp, light, prim, pmf, u_pt, memo)
+    }
+
+    /// Whether a quad lamp may be sampled whole by the receiver's cosine
+    /// ([`LightBvh::sample_reusing_whole`]): under BVH selection and
+    /// solid-angle sampling, from a non-delta receiver with a normal (where
+    /// its triangles would be cosine-sampled too).
+    #[inline]
+    fn whole_quads(opts: LightOptions, sp: &ShadingPoint) -> bool {
+        opts.selection == LightSelection::Bvh
+            && opts.sampling == LightSampling::SolidAngle
+            && sp.cos_warp
+            && sp.ns != Vec3::ZERO
+    }
+
+    /// A light sample of the quad lamp of triangle lights `halves` by the
+    /// receiver's cosine about `up` (`sectors`, the whole quad's): the
+    /// node above the halves was chosen with probability `pmf`; density
+    /// pmf · cos θ (1 − (1 − Φ/A⁺)^k)/Φ with the quad's Φ and A⁺.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn sample_quad_cosine(
+        &self,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        halves: [u32; 2],
+        pmf: f32,
+        up: Vec3,
+        sectors: &CosineSectors,
+        u_pt: Vec2,
+    ) -> Option<LightSample> {
+        if !(pmf > 0.0) {
+            return None;
+        }
+        let prim_of = |light: u32| match self.lights.get(light as usize) {
+            Some(&Light::Triangle { prim }) if (prim as usize) < mesh.triangles.len() => Some(prim),
+            _ => None,
+        };
+        let prims = [prim_of(halves[0])?, prim_of(halves[1])?];
+        // Tries after the first: hashed from the sample's own numbers.
+        let mut rng = lumis_sampling::rng::Pcg32::new(
+            ((u_pt.x.to_bits() as u64) << 32) | u_pt.y.to_bits() as u64,
+            prims[0] as u64,
+        );
+        let tris = prims.map(|prim| mesh.vertices(prim));
+        let (half, _, bary, _) =
+            sample_cosine_in_quad(tris, sp.p, up, sectors, u_pt, COSINE_TRIES, || {
+                rng.next_2d()
+            })?;
+        let (light, prim) = (halves[half], prims[half]);
+        let (p, p_error) = mesh.point_and_error(prim, bary);
+        let d = p - sp.p;
+        let dist_sq = d.length_squared();
+        if !(dist_sq > 0.0) || !dist_sq.is_finite() {
+            return None;
+        }
+        let dist = dist_sq.sqrt();
+        let wi = d / dist;
+        // The density from the final direction, as `pdf_triangle_hit` computes it.
+        let pdf =
+            pmf * cosine_in_triangle_pdf(wi.dot(up), sectors.phi, sectors.a_plus, COSINE_TRIES);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(LightSample {
+            wi,
+            dist,
+            p,
+            p_error,
+            n: self.normal[light as usize],
+            radiance: Vec3::ZERO,
+            pdf,
+            is_delta: false,
+            light,
+            prim,
+        })
     }
 
     /// Solid-angle density of direction `wi` towards triangle `v` (solid
@@ -852,7 +938,23 @@ impl LightSampler {
             let pdf = pdf_area * dist_sq / abs_cos_y;
             return if pdf.is_nan() { 0.0 } else { pdf };
         }
-        let pmf = self.pmf(opts, sp, light, memo);
+        let pmf = if Self::whole_quads(opts, sp) {
+            match self.bvh.pmf_whole(sp.p, sp.ns, light, true, memo) {
+                Selected::Light(pmf) => pmf,
+                Selected::WholeQuad { node, pmf } => {
+                    let Some((_, (up, sectors))) = self.bvh.whole_quad_at(node, sp.p, sp.ns, memo)
+                    else {
+                        return 0.0;
+                    };
+                    let cos = (d / dist_sq.sqrt()).dot(*up);
+                    let pdf = pmf
+                        * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
+                    return if pdf.is_nan() { 0.0 } else { pdf };
+                }
+            }
+        } else {
+            self.pmf(opts, sp, light, memo)
+        };
         if !(pmf > 0.0) || prim as usize >= mesh.triangles.len() {
             return 0.0;
         }

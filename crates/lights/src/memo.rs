@@ -26,13 +26,16 @@
 //!   the density of the one hit) then finds its sectors built;
 //! - whether a triangle light is cosine-sampled from the receiver, about
 //!   which normal and clipped or not (`LightSampler::cosine_sampling`'s
-//!   decision), keyed by the light and the receiver's `p` and `ns`.
+//!   decision), keyed by the light and the receiver's `p` and `ns`;
+//! - whether a quad lamp is sampled whole from the receiver, and then its
+//!   hemisphere's normal and cosine sectors (`LightBvh::whole_quad`), keyed
+//!   by the node and the receiver's `p` and `ns`.
 //!
 //! A memo belongs to one [`crate::LightSampler`] and one
 //! [`crate::LightOptions`] (keys name neither): it may serve any number of
 //! receivers and paths (lumis-integrators keeps one per tile), but must not
 //! be carried to another scene or other options. It is plain data, about
-//! 1 KiB, on the stack; a miss costs a comparison.
+//! 1.3 KiB, on the stack; a miss costs a comparison.
 
 use glam::Vec3;
 use lumis_sampling::projected_triangle::CosineSectors;
@@ -89,7 +92,15 @@ pub struct LightMemo {
     /// Whether that light is cosine-sampled from there: the hemisphere's
     /// normal and whether its sectors are clipped.
     cosine_value: [Option<(Vec3, bool)>; COSINE_SLOTS],
+    /// `(node + 1, receiver's p and ns)`: 0 marks an empty slot.
+    quad_key: [(u32, PointKey); QUAD_SLOTS],
+    /// Whether that quad is sampled whole from there: the hemisphere's
+    /// normal and the quad's sectors.
+    quad_value: [Option<(Vec3, CosineSectors)>; QUAD_SLOTS],
 }
+
+/// Slots of the whole-quad memo (by node index): two quad lamps.
+const QUAD_SLOTS: usize = 2;
 
 /// Slots of the cosine-decision memo (by light index): a quad's two
 /// triangles.
@@ -112,6 +123,8 @@ impl LightMemo {
             sector_value: [None; SECTOR_SLOTS],
             cosine_key: [(0, [0; 6]); COSINE_SLOTS],
             cosine_value: [None; COSINE_SLOTS],
+            quad_key: [(0, [0; 6]); QUAD_SLOTS],
+            quad_value: [None; QUAD_SLOTS],
         }
     }
 
@@ -187,6 +200,27 @@ impl LightMemo {
         let slot = light as usize % COSINE_SLOTS;
         self.cosine_key[slot] = (light.wrapping_add(1), point_key(p, ns));
         self.cosine_value[slot] = value;
+    }
+
+    /// Whether the quad at BVH node `node` is sampled whole from the
+    /// receiver (`p`, `ns`), and then about which normal with which sectors
+    /// (`LightBvh::whole_quad`'s answer, a pure function of the node and
+    /// the receiver): from the memo, or computed by `compute` and kept.
+    #[inline]
+    pub(crate) fn whole_quad(
+        &mut self,
+        node: u32,
+        p: Vec3,
+        ns: Vec3,
+        compute: impl FnOnce() -> Option<(Vec3, CosineSectors)>,
+    ) -> Option<&(Vec3, CosineSectors)> {
+        let key = (node.wrapping_add(1), point_key(p, ns));
+        let slot = node as usize % QUAD_SLOTS;
+        if key.0 == 0 || self.quad_key[slot] != key {
+            self.quad_value[slot] = compute();
+            self.quad_key[slot] = key;
+        }
+        self.quad_value[slot].as_ref()
     }
 
     /// Makes the memo hold the whole-triangle sectors of lights `la` and

@@ -7,7 +7,9 @@
 //! a tilted receiver whose plane it crosses and from a vertical one (where
 //! the part above the receiver's plane is sampled,
 //! `MIN_CLIPPED_COSINE_FORM_FACTOR`); and the sample's reported pdf equals
-//! the hit pdf. Then receivers near the lamp's plane, where it is sampled
+//! the hit pdf. The lamp is a square, whose two halves are sampled as one
+//! quad where it fills the receiver's sky (`LightBvh`, "Whole quads"), and
+//! then its first half alone, a triangle lamp sampled as one triangle. Then receivers near the lamp's plane, where it is sampled
 //! as a spherical triangle in f64: unbiased, and with bounded variance.
 
 use glam::{Vec2, Vec3};
@@ -114,6 +116,32 @@ fn clipped_fan(v: [Vec3; 3], p: Vec3, n: Vec3) -> Vec<[Vec3; 3]> {
     if phi < lumis_lights::MIN_CLIPPED_COSINE_FORM_FACTOR * std::f32::consts::PI {
         return vec![v];
     }
+    fan_above(v, p, n)
+}
+
+/// What light sampling covers of a square lamp of two triangles `tris`
+/// (corners `quad` in order) from the receiver (`p`, normal `n`): where the
+/// quad crosses the receiver's plane and its part on `n`'s side is large
+/// enough to be cosine-sampled whole (`MIN_CLIPPED_COSINE_FORM_FACTOR`),
+/// that part of both triangles; else each triangle as [`clipped_fan`] has it.
+fn lamp_coverage(tris: &[[Vec3; 3]], quad: [Vec3; 4], p: Vec3, n: Vec3) -> Vec<[Vec3; 3]> {
+    let h = quad.map(|x| n.dot(x - p));
+    let crosses = h.iter().any(|&h| h < 0.0) && h.iter().any(|&h| h > 0.0);
+    let phi = lumis_sampling::projected_triangle::CosineSectors::new_clipped_quad(quad, p, n)
+        .map_or(0.0, |s| s.phi);
+    if tris.len() == 2
+        && crosses
+        && phi >= lumis_lights::MIN_CLIPPED_COSINE_FORM_FACTOR * std::f32::consts::PI
+    {
+        return tris.iter().flat_map(|&t| fan_above(t, p, n)).collect();
+    }
+    tris.iter().flat_map(|&t| clipped_fan(t, p, n)).collect()
+}
+
+/// The part of triangle `v` on `n`'s side of the plane through `p`, fanned
+/// into triangles (Sutherland–Hodgman).
+fn fan_above(v: [Vec3; 3], p: Vec3, n: Vec3) -> Vec<[Vec3; 3]> {
+    let h = v.map(|x| n.dot(x - p));
     let mut poly = Vec::new();
     for i in 0..3 {
         let j = (i + 1) % 3;
@@ -242,18 +270,39 @@ fn light_sample_moments<const K: usize>(
 /// hit pdf for the same point.
 #[test]
 fn cosine_sampled_lamp_integrates_exactly() {
-    let (mesh, materials) = lamp(4.0, 0.6);
-    let ls = LightSampler::build(&mesh, &materials);
-    let opts = LightOptions::default();
-    let tris: Vec<[Vec3; 3]> = (0..2).map(|i| mesh.vertices(i)).collect();
     let rs = receivers();
-    let z_crit = z_critical(rs.len() * 4);
+    let z_crit = z_critical(2 * rs.len() * 4);
     let mut rng = lumis_sampling::rng::Pcg32::new(99, 1);
+    // The square lamp, whose halves are sampled as one quad where it fills
+    // the receiver's sky, and its first half alone, a triangle lamp.
+    for halves in [2, 1] {
+        let (mut mesh, materials) = lamp(4.0, 0.6);
+        mesh.triangles.truncate(halves);
+        mesh.material.truncate(halves);
+        mesh.object.truncate(halves);
+        let quad = [0, 1, 2, 3].map(|i| mesh.positions[i]);
+        let tris: Vec<[Vec3; 3]> = (0..halves as u32).map(|i| mesh.vertices(i)).collect();
+        let ls = LightSampler::build(&mesh, &materials);
+        cosine_lamp_integrals(&ls, &mesh, &tris, quad, &rs, z_crit, &mut rng);
+    }
+}
+
+/// The body of [`cosine_sampled_lamp_integrates_exactly`] for one lamp.
+fn cosine_lamp_integrals(
+    ls: &LightSampler,
+    mesh: &TriangleMesh,
+    tris: &[[Vec3; 3]],
+    quad: [Vec3; 4],
+    rs: &[(Vec3, Vec3)],
+    z_crit: f64,
+    rng: &mut lumis_sampling::rng::Pcg32,
+) {
+    let opts = LightOptions::default();
     for (k, &(p, ns)) in rs.iter().enumerate() {
         let sp = shading_point(p, ns);
         // Exact integrals over what the sampler covers: the lamp, clipped at
         // the receiver's plane where it crosses it.
-        let parts: Vec<[Vec3; 3]> = tris.iter().flat_map(|&t| clipped_fan(t, p, ns)).collect();
+        let parts = lamp_coverage(tris, quad, p, ns);
         let omega: f64 = parts.iter().map(|&t| solid_angle(t, p)).sum();
         let mut vec_irr = [0.0f64; 3];
         for &t in &parts {
@@ -265,7 +314,7 @@ fn cosine_sampled_lamp_integrates_exactly() {
             }
         }
         let n = 200_000;
-        let (sums, sq, worst) = light_sample_moments(&ls, opts, &mesh, &sp, &mut rng, n, |w| {
+        let (sums, sq, worst) = light_sample_moments(ls, opts, mesh, &sp, rng, n, |w| {
             [1.0, w.x as f64, w.y as f64, w.z as f64]
         });
         assert!(worst < 1e-3, "receiver {k}: sample pdf vs hit pdf {worst}");

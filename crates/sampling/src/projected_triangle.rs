@@ -80,6 +80,34 @@ pub fn triangle_above_plane(v: [Vec3; 3], p: Vec3, n: Vec3, margin: f32) -> bool
     })
 }
 
+/// The part of the convex polygon `d` (vertices relative to the receiver)
+/// on the side of the plane ⟂ `n` through the origin that `n` points to,
+/// and its number of vertices (Sutherland–Hodgman: a vertex on or above
+/// the plane is kept, each crossing edge adds its crossing, projected onto
+/// the plane so that an edge between two crossings lies on the horizon's
+/// great circle). A convex polygon of `N` vertices keeps at most `N + 1`.
+#[inline]
+fn clip_at_plane<const N: usize>(d: [Vec3; N], n: Vec3) -> ([Vec3; MAX_EDGES], usize) {
+    debug_assert!(N < MAX_EDGES);
+    let h = d.map(|x| n.dot(x));
+    let mut poly = [Vec3::ZERO; MAX_EDGES];
+    let mut k = 0;
+    for i in 0..N {
+        let j = (i + 1) % N;
+        if h[i] >= 0.0 && k < MAX_EDGES {
+            poly[k] = d[i];
+            k += 1;
+        }
+        if (h[i] >= 0.0) != (h[j] >= 0.0) && k < MAX_EDGES {
+            let t = h[i] / (h[i] - h[j]);
+            let x = d[i] + (d[j] - d[i]) * t;
+            poly[k] = x - n * n.dot(x);
+            k += 1;
+        }
+    }
+    (poly, k)
+}
+
 /// Where the ray `p + t·w` crosses triangle `v`: barycentrics `(b0, b1, b2)`
 /// and `t > 0` (Möller–Trumbore), or `None`.
 #[inline]
@@ -109,6 +137,10 @@ fn ray_triangle(v: [Vec3; 3], p: Vec3, w: Vec3) -> Option<(Vec3, f32)> {
     Some((Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2), t))
 }
 
+/// The most edges of a [`CosineSectors`] polygon: a quad clipped at the
+/// receiver's horizon.
+const MAX_EDGES: usize = 5;
+
 /// The disk sectors of a triangle above a receiver's plane, or of the part
 /// of it above the plane (module docs): per edge of the (clipped) spherical
 /// polygon its start direction, its arc length and its sector's area if
@@ -121,10 +153,10 @@ fn ray_triangle(v: [Vec3; 3], p: Vec3, w: Vec3) -> Option<(Vec3, f32)> {
 /// 2 were used).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CosineSectors {
-    start: [Vec3; 4],
-    arc: [f32; 4],
-    area: [f32; 4],
-    /// Number of edges, 3 or 4.
+    start: [Vec3; MAX_EDGES],
+    arc: [f32; MAX_EDGES],
+    area: [f32; MAX_EDGES],
+    /// Number of edges, 3 to 5.
     edges: usize,
     /// Projected solid angle Φ of the triangle (the same as
     /// [`projected_solid_angle`]).
@@ -142,7 +174,7 @@ impl CosineSectors {
     #[must_use]
     pub fn new(v: [Vec3; 3], p: Vec3, n: Vec3) -> Option<CosineSectors> {
         let d = v.map(|x| (x - p).normalize_or_zero());
-        Self::of_polygon([d[0], d[1], d[2], Vec3::ZERO], 3, n)
+        Self::of_polygon([d[0], d[1], d[2], Vec3::ZERO, Vec3::ZERO], 3, n)
     }
 
     /// [`CosineSectors::new`] of two triangles `va`, `vb` about the same
@@ -184,11 +216,51 @@ impl CosineSectors {
             }
             lambert_edge(db[j], db[(j + 1) % 3], n)
         });
-        let pad = |e: [(f32, f32); 3]| [e[0], e[1], e[2], (0.0, 0.0)];
+        let pad = |e: [(f32, f32); 3]| [e[0], e[1], e[2], (0.0, 0.0), (0.0, 0.0)];
+        let dirs = |d: [Vec3; 3]| [d[0], d[1], d[2], Vec3::ZERO, Vec3::ZERO];
         (
-            Self::of_edges([da[0], da[1], da[2], Vec3::ZERO], 3, pad(ea)),
-            Self::of_edges([db[0], db[1], db[2], Vec3::ZERO], 3, pad(eb)),
+            Self::of_edges(dirs(da), 3, pad(ea)),
+            Self::of_edges(dirs(db), 3, pad(eb)),
         )
+    }
+
+    /// The sectors of the convex planar quadrilateral `q` (vertices in
+    /// order around it) seen from `p` about the unit normal `n`, for a quad
+    /// wholly on the side `n` points to; `None` when Φ is 0 or not finite.
+    /// A quad lamp sampled whole: its four sectors cover it once (module
+    /// docs: a convex spherical polygon), so one 2D sample spreads over the
+    /// whole quad, and with the zenith inside it A⁺ = Φ and the first try
+    /// always hits, where its two triangles sampled apart each take a share
+    /// of the strata and the one without the zenith misses some tries.
+    ///
+    /// ```
+    /// use glam::Vec3;
+    /// use lumis_sampling::projected_triangle::{projected_solid_angle, CosineSectors};
+    /// let q = [Vec3::new(-2.0, -2.0, 1.0), Vec3::new(2.0, -2.0, 1.0),
+    ///          Vec3::new(2.0, 2.0, 1.0), Vec3::new(-2.0, 2.0, 1.0)];
+    /// let s = CosineSectors::new_quad(q, Vec3::ZERO, Vec3::Z).unwrap();
+    /// let halves = projected_solid_angle([q[0], q[1], q[2]], Vec3::ZERO, Vec3::Z)
+    ///     + projected_solid_angle([q[0], q[2], q[3]], Vec3::ZERO, Vec3::Z);
+    /// assert!((s.phi - halves).abs() < 1e-5);
+    /// assert_eq!(s.a_plus, s.phi); // the zenith is inside
+    /// ```
+    #[inline]
+    #[must_use]
+    pub fn new_quad(q: [Vec3; 4], p: Vec3, n: Vec3) -> Option<CosineSectors> {
+        let d = q.map(|x| (x - p).normalize_or_zero());
+        Self::of_polygon([d[0], d[1], d[2], d[3], Vec3::ZERO], 4, n)
+    }
+
+    /// [`CosineSectors::new_clipped`] of the convex planar quadrilateral `q`
+    /// (vertices in order around it): the sectors of its part above the
+    /// plane through `p` with unit normal `n`, at most five edges; `None`
+    /// when nothing of Φ is left.
+    #[inline]
+    #[must_use]
+    pub fn new_clipped_quad(q: [Vec3; 4], p: Vec3, n: Vec3) -> Option<CosineSectors> {
+        let (poly, k) = clip_at_plane(q.map(|x| x - p), n);
+        (k >= 3).then_some(())?;
+        Self::of_polygon(poly.map(|x| x.normalize_or_zero()), k, n)
     }
 
     /// The sectors of the part of triangle `v` above the plane through `p`
@@ -199,34 +271,16 @@ impl CosineSectors {
     #[inline]
     #[must_use]
     pub fn new_clipped(v: [Vec3; 3], p: Vec3, n: Vec3) -> Option<CosineSectors> {
-        let d = v.map(|x| x - p);
-        let h = d.map(|x| n.dot(x));
-        let mut poly = [Vec3::ZERO; 4];
-        let mut k = 0;
-        for i in 0..3 {
-            let j = (i + 1) % 3;
-            if h[i] >= 0.0 {
-                poly[k] = d[i];
-                k += 1;
-            }
-            if (h[i] >= 0.0) != (h[j] >= 0.0) {
-                let t = h[i] / (h[i] - h[j]);
-                let x = d[i] + (d[j] - d[i]) * t;
-                poly[k] = x - n * n.dot(x);
-                k += 1;
-            }
-        }
-        if k < 3 {
-            return None;
-        }
+        let (poly, k) = clip_at_plane(v.map(|x| x - p), n);
+        (k >= 3).then_some(())?;
         Self::of_polygon(poly.map(|x| x.normalize_or_zero()), k, n)
     }
 
     /// The sectors of the convex spherical polygon `d[..k]` (unit vertex
     /// directions, none below the plane ⟂ n).
     #[inline]
-    fn of_polygon(d: [Vec3; 4], k: usize, n: Vec3) -> Option<CosineSectors> {
-        let mut edges = [(0.0, 0.0); 4];
+    fn of_polygon(d: [Vec3; MAX_EDGES], k: usize, n: Vec3) -> Option<CosineSectors> {
+        let mut edges = [(0.0, 0.0); MAX_EDGES];
         for (i, e) in edges.iter_mut().enumerate().take(k) {
             *e = lambert_edge(d[i], d[(i + 1) % k], n);
         }
@@ -236,16 +290,20 @@ impl CosineSectors {
     /// The sectors of the polygon `d[..k]` from the Lambert terms (θ, n·γ)
     /// of its edges.
     #[inline]
-    fn of_edges(d: [Vec3; 4], k: usize, edges: [(f32, f32); 4]) -> Option<CosineSectors> {
+    fn of_edges(
+        d: [Vec3; MAX_EDGES],
+        k: usize,
+        edges: [(f32, f32); MAX_EDGES],
+    ) -> Option<CosineSectors> {
         let mut s = CosineSectors {
             start: d,
-            arc: [0.0; 4],
-            area: [0.0; 4],
+            arc: [0.0; MAX_EDGES],
+            area: [0.0; MAX_EDGES],
             edges: k,
             phi: 0.0,
             a_plus: 0.0,
         };
-        let mut signed = [0.0f32; 4];
+        let mut signed = [0.0f32; MAX_EDGES];
         for i in 0..k {
             let (theta, n_dot_gamma) = edges[i];
             s.arc[i] = theta;
@@ -318,6 +376,39 @@ pub fn sample_cosine_in_triangle(
         let w = sectors.sample(n, u);
         if let Some((bary, t)) = ray_triangle(v, p, w) {
             return Some((w, bary, t));
+        }
+    }
+    None
+}
+
+/// [`sample_cosine_in_triangle`] for a convex quad made of the triangles
+/// `halves` (sharing a diagonal), `sectors` those of the whole quad
+/// ([`CosineSectors::new_quad`] with the same `p` and `n`): a try passes if
+/// it crosses either half. Returns which half, the direction, the
+/// barycentrics of the point in that half and the distance to it; `None`
+/// when every try missed (a direction through the shared diagonal that f32
+/// rounding lets through both halves counts as a miss: a set of measure
+/// zero). Density: [`cosine_in_triangle_pdf`] with the quad's Φ and A⁺.
+#[inline]
+pub fn sample_cosine_in_quad(
+    halves: [[Vec3; 3]; 2],
+    p: Vec3,
+    n: Vec3,
+    sectors: &CosineSectors,
+    u: Vec2,
+    tries: u32,
+    mut next: impl FnMut() -> Vec2,
+) -> Option<(usize, Vec3, Vec3, f32)> {
+    let mut u = u;
+    for k in 0..tries {
+        if k > 0 {
+            u = next();
+        }
+        let w = sectors.sample(n, u);
+        for (half, &v) in halves.iter().enumerate() {
+            if let Some((bary, t)) = ray_triangle(v, p, w) {
+                return Some((half, w, bary, t));
+            }
         }
     }
     None
@@ -460,6 +551,149 @@ mod tests {
             for _ in 0..4 * n {
                 let w = square_to_cosine_hemisphere(rng.next_2d());
                 if ray_triangle(v, Vec3::ZERO, w).is_some() {
+                    h2 += 1;
+                    mean2 += w;
+                }
+            }
+            mean2 /= h2 as f32;
+            assert!(
+                (mean - mean2).length() < 0.01,
+                "{c}: mean direction {mean} against cosine sampling's {mean2}"
+            );
+        }
+    }
+
+    /// A quad's sectors: Φ is the sum of its halves' (Lambert); with the
+    /// zenith inside, A⁺ = Φ; a try of `sample_cosine_in_quad` hits with
+    /// probability Φ/A⁺ (binomial z-test) and its hits are cosine
+    /// distributed over the quad (their mean direction against plain cosine
+    /// sampling's), for a lamp over the receiver, one beside it, and a
+    /// skewed (non-parallelogram) convex quad; and the same of quads
+    /// crossing the receiver's plane, clipped at it (Φ/π against the hit
+    /// rate of cosine directions).
+    #[test]
+    fn quad_sectors_sample_the_projected_quad() {
+        let mut rng = crate::rng::Pcg32::new(17, 3);
+        let quads = [
+            [
+                Vec3::new(-4.0, -4.0, 0.6),
+                Vec3::new(4.0, -4.0, 0.6),
+                Vec3::new(4.0, 4.0, 0.6),
+                Vec3::new(-4.0, 4.0, 0.6),
+            ],
+            [
+                Vec3::new(1.0, -1.0, 0.8),
+                Vec3::new(5.0, -1.0, 0.8),
+                Vec3::new(5.0, 2.0, 0.8),
+                Vec3::new(1.0, 2.0, 0.8),
+            ],
+            [
+                Vec3::new(-1.0, -0.5, 1.0),
+                Vec3::new(2.0, -1.0, 0.6),
+                Vec3::new(1.5, 1.5, 0.9),
+                Vec3::new(-0.5, 1.0, 1.2),
+            ],
+        ];
+        // Quads crossing the receiver's plane, for `new_clipped_quad`: one
+        // corner below it (five edges after clipping), two below (four), and
+        // a huge lamp from a tilted receiver.
+        let crossing = [
+            [
+                Vec3::new(-1.0, -1.0, -0.4),
+                Vec3::new(2.0, -1.0, 0.8),
+                Vec3::new(2.0, 1.5, 1.0),
+                Vec3::new(-1.0, 1.5, 0.9),
+            ],
+            [
+                Vec3::new(-1.0, -1.0, -0.4),
+                Vec3::new(2.0, -1.0, -0.2),
+                Vec3::new(2.0, 1.5, 1.0),
+                Vec3::new(-1.0, 1.5, 0.9),
+            ],
+            [
+                Vec3::new(-8.0, -8.0, -0.8),
+                Vec3::new(8.0, -8.0, 0.4),
+                Vec3::new(8.0, 8.0, 1.6),
+                Vec3::new(-8.0, 8.0, 0.4),
+            ],
+        ];
+        let all = quads
+            .iter()
+            .map(|&q| (q, false))
+            .chain(crossing.iter().map(|&q| (q, true)));
+        for (c, (q, clipped)) in all.enumerate() {
+            let halves = [[q[0], q[1], q[2]], [q[0], q[2], q[3]]];
+            let through = |w: Vec3| {
+                halves
+                    .iter()
+                    .any(|&h| ray_triangle(h, Vec3::ZERO, w).is_some())
+            };
+            let s = if clipped {
+                CosineSectors::new_clipped_quad(q, Vec3::ZERO, Vec3::Z)
+            } else {
+                CosineSectors::new_quad(q, Vec3::ZERO, Vec3::Z)
+            }
+            .expect("sectors");
+            if clipped {
+                // Φ of the part above the plane: P(cosine direction hits) = Φ/π.
+                let n = 400_000;
+                let hits = (0..n)
+                    .filter(|_| through(square_to_cosine_hemisphere(rng.next_2d())))
+                    .count();
+                let f = hits as f64 / n as f64;
+                let se = (f * (1.0 - f) / n as f64).sqrt().max(1e-6);
+                let z = (f - s.phi as f64 / std::f64::consts::PI) / se;
+                assert!(
+                    z.abs() < 5.0,
+                    "{c}: Φ/π = {}, MC {f}",
+                    s.phi / std::f32::consts::PI
+                );
+            } else {
+                let phi_halves: f32 = halves
+                    .iter()
+                    .map(|&h| projected_solid_angle(h, Vec3::ZERO, Vec3::Z))
+                    .sum();
+                assert!(
+                    (s.phi - phi_halves).abs() < 1e-5,
+                    "{c}: {} vs {phi_halves}",
+                    s.phi
+                );
+                assert_eq!(
+                    CosineSectors::new_clipped_quad(q, Vec3::ZERO, Vec3::Z),
+                    Some(s)
+                );
+            }
+            if through(Vec3::Z) {
+                assert!((s.a_plus - s.phi).abs() < 1e-5, "{c}: {s:?}");
+            } else {
+                assert!(s.a_plus > 1.01 * s.phi, "{c}: {s:?}");
+            }
+            let q_hit = (s.phi / s.a_plus) as f64;
+            let n = 200_000;
+            let (mut hits, mut mean) = (0u32, Vec3::ZERO);
+            for _ in 0..n {
+                let u = rng.next_2d();
+                if let Some((half, w, bary, t)) =
+                    sample_cosine_in_quad(halves, Vec3::ZERO, Vec3::Z, &s, u, 1, || unreachable!())
+                {
+                    let v = halves[half];
+                    let x = v[0] * bary.x + v[1] * bary.y + v[2] * bary.z;
+                    assert!((x - w * t).length() < 1e-4 * t, "{c}: {x} vs {}", w * t);
+                    hits += 1;
+                    mean += w;
+                }
+            }
+            let f = hits as f64 / n as f64;
+            let se = (q_hit * (1.0 - q_hit) / n as f64).sqrt().max(1e-7);
+            assert!(
+                ((f - q_hit) / se).abs() < 5.0,
+                "{c}: hit rate {f}, Φ/A⁺ = {q_hit}"
+            );
+            mean /= hits as f32;
+            let (mut h2, mut mean2) = (0u32, Vec3::ZERO);
+            for _ in 0..4 * n {
+                let w = square_to_cosine_hemisphere(rng.next_2d());
+                if through(w) {
                     h2 += 1;
                     mean2 += w;
                 }
