@@ -555,7 +555,27 @@ impl LightSampler {
             sample_cosine_in_quad(tris, sp.p, up, sectors, u_pt, COSINE_TRIES, || {
                 rng.next_2d()
             })?;
-        let (light, prim) = (halves[half], prims[half]);
+        self.cosine_light_sample(mesh, sp, halves[half], prims[half], bary, pmf, up, sectors)
+    }
+
+    /// The light sample at barycentrics `bary` of triangle light `light` =
+    /// `prim`, reached by a cosine direction about `up` drawn from `sectors`
+    /// (a triangle's or a whole quad's), whose choice had probability `pmf`:
+    /// the density from the final direction, as `pdf_triangle_hit`
+    /// computes it, pmf · cos θ (1 − (1 − Φ/A⁺)^k)/Φ.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn cosine_light_sample(
+        &self,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        light: u32,
+        prim: u32,
+        bary: Vec3,
+        pmf: f32,
+        up: Vec3,
+        sectors: &CosineSectors,
+    ) -> Option<LightSample> {
         let (p, p_error) = mesh.point_and_error(prim, bary);
         let d = p - sp.p;
         let dist_sq = d.length_squared();
@@ -564,7 +584,6 @@ impl LightSampler {
         }
         let dist = dist_sq.sqrt();
         let wi = d / dist;
-        // The density from the final direction, as `pdf_triangle_hit` computes it.
         let pdf =
             pmf * cosine_in_triangle_pdf(wi.dot(up), sectors.phi, sectors.a_plus, COSINE_TRIES);
         if !(pdf > 0.0 && pdf.is_finite()) {
@@ -754,32 +773,7 @@ impl LightSampler {
         );
         let (_, bary, _) =
             sample_cosine_in_triangle(v, sp.p, up, sectors, u_pt, COSINE_TRIES, || rng.next_2d())?;
-        let (p, p_error) = mesh.point_and_error(prim, bary);
-        let d = p - sp.p;
-        let dist_sq = d.length_squared();
-        if !(dist_sq > 0.0) || !dist_sq.is_finite() {
-            return None;
-        }
-        let dist = dist_sq.sqrt();
-        let wi = d / dist;
-        // The density from the final direction, as `pdf_triangle_hit` computes it.
-        let pdf =
-            pmf * cosine_in_triangle_pdf(wi.dot(up), sectors.phi, sectors.a_plus, COSINE_TRIES);
-        if !(pdf > 0.0 && pdf.is_finite()) {
-            return None;
-        }
-        Some(LightSample {
-            wi,
-            dist,
-            p,
-            p_error,
-            n: self.normal[light as usize],
-            radiance: Vec3::ZERO,
-            pdf,
-            is_delta: false,
-            light,
-            prim,
-        })
+        self.cosine_light_sample(mesh, sp, light, prim, bary, pmf, up, sectors)
     }
 
     /// How triangle `v` (unit normal `n`) is point-sampled from `p` (see

@@ -497,25 +497,7 @@ mod tests {
                 CosineSectors::new(v, Vec3::ZERO, Vec3::Z)
             }
             .expect("sectors");
-            let q = (s.phi / s.a_plus) as f64;
-            if clipped {
-                // Φ of the part above the plane: P(cosine direction hits) = Φ/π.
-                let n = 400_000;
-                let hits = (0..n)
-                    .filter(|_| {
-                        let w = square_to_cosine_hemisphere(rng.next_2d());
-                        ray_triangle(v, Vec3::ZERO, w).is_some()
-                    })
-                    .count();
-                let f = hits as f64 / n as f64;
-                let se = (f * (1.0 - f) / n as f64).sqrt().max(1e-6);
-                let z = (f - s.phi as f64 / std::f64::consts::PI) / se;
-                assert!(
-                    z.abs() < 5.0,
-                    "{c}: Φ/π = {}, MC {f}",
-                    s.phi / std::f32::consts::PI
-                );
-            } else {
+            if !clipped {
                 let phi = projected_solid_angle(v, Vec3::ZERO, Vec3::Z);
                 assert!(
                     (s.phi - phi).abs() < 1e-6 * phi.max(1.0),
@@ -524,43 +506,78 @@ mod tests {
                 );
                 assert_eq!(CosineSectors::new_clipped(v, Vec3::ZERO, Vec3::Z), Some(s));
             }
-            if ray_triangle(v, Vec3::ZERO, Vec3::Z).is_some() {
-                assert!((s.a_plus - s.phi).abs() < 1e-5, "{c}: {s:?}");
-            } else {
-                assert!(q < 0.999, "{c}: the zenith is outside, q = {q}");
-            }
-            // Vector irradiance ∫_T ω cos... here E[ω | hit] = ∫_T ω cos θ dω / Φ;
-            // its z-component is ∫_T cos² θ dω / Φ, checked by MC below
-            // against cosine-hemisphere sampling restricted to the triangle.
-            let n = 200_000;
-            let (mut hits, mut mean) = (0u32, Vec3::ZERO);
-            for _ in 0..n {
-                let w = s.sample(Vec3::Z, rng.next_2d());
+            let through = |w: Vec3| ray_triangle(v, Vec3::ZERO, w).is_some();
+            let try_once = |u: Vec2| {
+                let w = s.sample(Vec3::Z, u);
                 assert!(w.z >= 0.0 && (w.length() - 1.0).abs() < 1e-4, "{w}");
-                if ray_triangle(v, Vec3::ZERO, w).is_some() {
-                    hits += 1;
-                    mean += w;
-                }
-            }
+                through(w).then_some(w)
+            };
+            assert_sectors_sample_their_polygon(c, &s, clipped, through, try_once, &mut rng);
+        }
+    }
+
+    /// What every polygon's sectors `s` claim (case `c`; `through` tells the
+    /// directions through the polygon, `clipped` at the plane z = 0 or
+    /// not): clipped, Φ/π is the probability that a cosine direction hits
+    /// it (binomial z-test); with the zenith inside, A⁺ = Φ, else a try can
+    /// miss; a try (`try_once`, the direction if it hits) hits with
+    /// probability Φ/A⁺, and its hits are uniform over the projected
+    /// polygon, i.e. cosine-distributed: the mean of ω over them is the
+    /// vector irradiance over Φ (Lambert/Arvo), against plain cosine
+    /// sampling restricted to the polygon.
+    fn assert_sectors_sample_their_polygon(
+        c: usize,
+        s: &CosineSectors,
+        clipped: bool,
+        through: impl Fn(Vec3) -> bool,
+        mut try_once: impl FnMut(Vec2) -> Option<Vec3>,
+        rng: &mut crate::rng::Pcg32,
+    ) {
+        let q = (s.phi / s.a_plus) as f64;
+        if clipped {
+            let n = 400_000;
+            let hits = (0..n)
+                .filter(|_| through(square_to_cosine_hemisphere(rng.next_2d())))
+                .count();
             let f = hits as f64 / n as f64;
-            let se = (q * (1.0 - q) / n as f64).sqrt().max(1e-7);
-            assert!(((f - q) / se).abs() < 5.0, "{c}: hit rate {f}, Φ/A⁺ = {q}");
-            mean /= hits as f32;
-            // The same mean from plain cosine sampling (independent numbers).
-            let (mut h2, mut mean2) = (0u32, Vec3::ZERO);
-            for _ in 0..4 * n {
-                let w = square_to_cosine_hemisphere(rng.next_2d());
-                if ray_triangle(v, Vec3::ZERO, w).is_some() {
-                    h2 += 1;
-                    mean2 += w;
-                }
-            }
-            mean2 /= h2 as f32;
+            let se = (f * (1.0 - f) / n as f64).sqrt().max(1e-6);
+            let z = (f - s.phi as f64 / std::f64::consts::PI) / se;
             assert!(
-                (mean - mean2).length() < 0.01,
-                "{c}: mean direction {mean} against cosine sampling's {mean2}"
+                z.abs() < 5.0,
+                "{c}: Φ/π = {}, MC {f}",
+                s.phi / std::f32::consts::PI
             );
         }
+        if through(Vec3::Z) {
+            assert!((s.a_plus - s.phi).abs() < 1e-5, "{c}: {s:?}");
+        } else {
+            assert!(q < 0.999, "{c}: the zenith is outside, q = {q}");
+        }
+        let n = 200_000;
+        let (mut hits, mut mean) = (0u32, Vec3::ZERO);
+        for _ in 0..n {
+            if let Some(w) = try_once(rng.next_2d()) {
+                hits += 1;
+                mean += w;
+            }
+        }
+        let f = hits as f64 / n as f64;
+        let se = (q * (1.0 - q) / n as f64).sqrt().max(1e-7);
+        assert!(((f - q) / se).abs() < 5.0, "{c}: hit rate {f}, Φ/A⁺ = {q}");
+        mean /= hits as f32;
+        let (mut h2, mut mean2) = (0u32, Vec3::ZERO);
+        for _ in 0..4 * n {
+            let w = square_to_cosine_hemisphere(rng.next_2d());
+            if through(w) {
+                h2 += 1;
+                mean2 += w;
+            }
+        }
+        mean2 /= h2 as f32;
+        assert!(
+            (mean - mean2).length() < 0.01,
+            "{c}: mean direction {mean} against cosine sampling's {mean2}"
+        );
     }
 
     /// A quad's sectors: Φ is the sum of its halves' (Lambert); with the
@@ -634,21 +651,7 @@ mod tests {
                 CosineSectors::new_quad(q, Vec3::ZERO, Vec3::Z)
             }
             .expect("sectors");
-            if clipped {
-                // Φ of the part above the plane: P(cosine direction hits) = Φ/π.
-                let n = 400_000;
-                let hits = (0..n)
-                    .filter(|_| through(square_to_cosine_hemisphere(rng.next_2d())))
-                    .count();
-                let f = hits as f64 / n as f64;
-                let se = (f * (1.0 - f) / n as f64).sqrt().max(1e-6);
-                let z = (f - s.phi as f64 / std::f64::consts::PI) / se;
-                assert!(
-                    z.abs() < 5.0,
-                    "{c}: Φ/π = {}, MC {f}",
-                    s.phi / std::f32::consts::PI
-                );
-            } else {
+            if !clipped {
                 let phi_halves: f32 = halves
                     .iter()
                     .map(|&h| projected_solid_angle(h, Vec3::ZERO, Vec3::Z))
@@ -663,46 +666,22 @@ mod tests {
                     Some(s)
                 );
             }
-            if through(Vec3::Z) {
-                assert!((s.a_plus - s.phi).abs() < 1e-5, "{c}: {s:?}");
-            } else {
-                assert!(s.a_plus > 1.01 * s.phi, "{c}: {s:?}");
-            }
-            let q_hit = (s.phi / s.a_plus) as f64;
-            let n = 200_000;
-            let (mut hits, mut mean) = (0u32, Vec3::ZERO);
-            for _ in 0..n {
-                let u = rng.next_2d();
-                if let Some((half, w, bary, t)) =
-                    sample_cosine_in_quad(halves, Vec3::ZERO, Vec3::Z, &s, u, 1, || unreachable!())
-                {
-                    let v = halves[half];
-                    let x = v[0] * bary.x + v[1] * bary.y + v[2] * bary.z;
-                    assert!((x - w * t).length() < 1e-4 * t, "{c}: {x} vs {}", w * t);
-                    hits += 1;
-                    mean += w;
-                }
-            }
-            let f = hits as f64 / n as f64;
-            let se = (q_hit * (1.0 - q_hit) / n as f64).sqrt().max(1e-7);
-            assert!(
-                ((f - q_hit) / se).abs() < 5.0,
-                "{c}: hit rate {f}, Φ/A⁺ = {q_hit}"
-            );
-            mean /= hits as f32;
-            let (mut h2, mut mean2) = (0u32, Vec3::ZERO);
-            for _ in 0..4 * n {
-                let w = square_to_cosine_hemisphere(rng.next_2d());
-                if through(w) {
-                    h2 += 1;
-                    mean2 += w;
-                }
-            }
-            mean2 /= h2 as f32;
-            assert!(
-                (mean - mean2).length() < 0.01,
-                "{c}: mean direction {mean} against cosine sampling's {mean2}"
-            );
+            let try_once = |u: Vec2| {
+                let (half, w, bary, t) = sample_cosine_in_quad(
+                    halves,
+                    Vec3::ZERO,
+                    Vec3::Z,
+                    &s,
+                    u,
+                    1,
+                    || unreachable!(),
+                )?;
+                let v = halves[half];
+                let x = v[0] * bary.x + v[1] * bary.y + v[2] * bary.z;
+                assert!((x - w * t).length() < 1e-4 * t, "{c}: {x} vs {}", w * t);
+                Some(w)
+            };
+            assert_sectors_sample_their_polygon(c, &s, clipped, through, try_once, &mut rng);
         }
     }
 
