@@ -492,7 +492,9 @@ impl LightSampler {
         memo: &mut LightMemo,
     ) -> Option<LightSample> {
         let (light, pmf, u_pt) = if Self::whole_quads(opts, sp) {
-            let c = (self.bvh).sample_reusing_whole(sp.p, sp.ns, u_sel, u_pt.y, true, memo)?;
+            let c = self
+                .bvh
+                .sample_reusing_whole(sp.p, sp.ns, u_sel, u_pt.y, true, memo)?;
             let u_pt = Vec2::new(u_pt.x, c.u);
             if c.whole_quad {
                 let (halves, (up, sectors)) = self.bvh.whole_quad_at(c.index, sp.p, sp.ns, memo)?;
