@@ -90,7 +90,7 @@
 //! 21–36, huge-lamp 9.42e-5 → 8.29e-5 (sobol, −12 %) and 4.52e-4 → 4.24e-4
 //! (independent, −6 %), large-light 1.92e-4 → 1.83e-4 (−5 %) and 6.48e-4 →
 //! 6.37e-4 (−2 %); time at 256², 64 spp, 2 threads: see the note of that
-//! session (huge-lamp ×0.85, large-light ×0.88; the quad test costs the
+//! session (huge-lamp ×0.86, large-light ×0.87; the quad test costs the
 //! small-light box and the default scene, whose quads are small, about
 //! 1.5 %).
 //!
