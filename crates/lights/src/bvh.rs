@@ -102,7 +102,7 @@
 use crate::memo::LightMemo;
 use glam::{BVec4A, Quat, Vec2, Vec3, Vec4};
 use lumis_sampling::projected_triangle::{
-    CosineSectors, projected_solid_angle, triangle_above_plane,
+    CosineSectors, points_above_plane, projected_solid_angle, triangle_above_plane,
 };
 use lumis_sampling::spherical_triangle::{angle_between, triangle_solid_angle};
 use std::f32::consts::PI;
@@ -1454,13 +1454,9 @@ impl LightBvh {
     /// is the squared distance from `p` to the quad's centroid.
     #[inline(never)]
     fn whole_quad_seen(q: &QuadLamp, d2: f32, p: Vec3, n: Vec3) -> Option<(Vec3, CosineSectors)> {
-        let size = if d2 > q.r2 { q.r2 / d2 } else { f32::INFINITY };
-        let up = if n.dot(q.centroid - p) >= 0.0 { n } else { -n };
-        let above = q.corners.iter().all(|&c| {
-            let d = c - p;
-            up.dot(d) > crate::COSINE_MIN_ELEVATION * d.length()
-        });
-        if above {
+        let size = crate::sphere_angular_size(q.r2, d2);
+        let up = crate::facing_normal_towards(q.centroid, p, n);
+        if points_above_plane(&q.corners, p, up, crate::COSINE_MIN_ELEVATION) {
             if size < crate::COSINE_MIN_ANGULAR_SIZE_WHOLE {
                 return None;
             }
@@ -1468,7 +1464,7 @@ impl LightBvh {
             return (sectors.phi >= crate::MIN_COSINE_FORM_FACTOR * PI).then_some((up, sectors));
         }
         let h = q.normal.dot(p - q.corners[0]);
-        if !(h * h >= crate::MIN_PLANE_DISTANCE * crate::MIN_PLANE_DISTANCE * q.edge2) {
+        if crate::plane_distance_at(h, q.edge2) != crate::PlaneDistance::Far {
             return None;
         }
         let sectors = CosineSectors::new_clipped_quad(q.corners, p, n)?;

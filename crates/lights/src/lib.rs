@@ -152,6 +152,59 @@ pub struct AreaSample {
     pub pdf_area: f32,
 }
 
+/// A sampled point on a triangle light as seen from the receiver: what
+/// every point-sampling strategy computes before its density.
+#[derive(Clone, Copy, Debug)]
+struct LightPoint {
+    p: Vec3,
+    p_error: Vec3,
+    /// Unit direction from the receiver, the distance and its square.
+    wi: Vec3,
+    dist: f32,
+    dist_sq: f32,
+}
+
+impl LightPoint {
+    /// The point at barycentrics `bary` of triangle `prim`, seen from
+    /// `from`; `None` where it coincides with `from` or is not finite.
+    #[inline]
+    fn new(mesh: &TriangleMesh, prim: u32, bary: Vec3, from: Vec3) -> Option<LightPoint> {
+        let (p, p_error) = mesh.point_and_error(prim, bary);
+        let d = p - from;
+        let dist_sq = d.length_squared();
+        if !(dist_sq > 0.0) || !dist_sq.is_finite() {
+            return None;
+        }
+        let dist = dist_sq.sqrt();
+        Some(LightPoint {
+            p,
+            p_error,
+            wi: d / dist,
+            dist,
+            dist_sq,
+        })
+    }
+
+    /// The light sample of this point of triangle light `light` = `prim`
+    /// (unit normal `n`) with solid-angle density `pdf`; `None` unless the
+    /// density is positive and finite.
+    #[inline]
+    fn sample(self, n: Vec3, pdf: f32, light: u32, prim: u32) -> Option<LightSample> {
+        (pdf > 0.0 && pdf.is_finite()).then_some(LightSample {
+            wi: self.wi,
+            dist: self.dist,
+            p: self.p,
+            p_error: self.p_error,
+            n,
+            radiance: Vec3::ZERO,
+            pdf,
+            is_delta: false,
+            light,
+            prim,
+        })
+    }
+}
+
 /// Light selection and sampling over all lights of a scene.
 #[derive(Clone, Debug, Default)]
 pub struct LightSampler {
@@ -246,7 +299,13 @@ pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
         .distance_squared(v[0])
         .max(c.distance_squared(v[1]))
         .max(c.distance_squared(v[2]));
-    let d2 = c.distance_squared(p);
+    sphere_angular_size(r2, c.distance_squared(p))
+}
+
+/// (r/d)² of a sphere of squared radius `r2` whose centre is `d2` (squared)
+/// away; +∞ from inside it (see [`angular_size`]).
+#[inline]
+pub(crate) fn sphere_angular_size(r2: f32, d2: f32) -> f32 {
     if d2 > r2 { r2 / d2 } else { f32::INFINITY }
 }
 
@@ -254,14 +313,19 @@ pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
 /// side of the receiver's plane a (two-sided) receiver sees the triangle on.
 #[inline]
 pub(crate) fn facing_normal(v: [Vec3; 3], p: Vec3, n: Vec3) -> Vec3 {
-    let to_centroid = (v[0] + v[1] + v[2]) * (1.0 / 3.0) - p;
-    if n.dot(to_centroid) >= 0.0 { n } else { -n }
+    facing_normal_towards((v[0] + v[1] + v[2]) * (1.0 / 3.0), p, n)
+}
+
+/// `n` or `−n`, whichever faces the point `c` from `p`.
+#[inline]
+pub(crate) fn facing_normal_towards(c: Vec3, p: Vec3, n: Vec3) -> Vec3 {
+    if n.dot(c - p) >= 0.0 { n } else { -n }
 }
 
 /// Where `p` lies from the plane of triangle `v` (unit normal `n`), in
 /// units of the triangle's longest edge.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum PlaneDistance {
+pub(crate) enum PlaneDistance {
     /// At least [`MIN_PLANE_DISTANCE`].
     Far,
     /// Below [`MIN_PLANE_DISTANCE`], where the spherical triangle becomes a
@@ -279,7 +343,13 @@ fn plane_distance(v: [Vec3; 3], n: Vec3, p: Vec3) -> PlaneDistance {
         .length_squared()
         .max((v[2] - v[1]).length_squared())
         .max((v[0] - v[2]).length_squared());
-    let h = n.dot(p - v[0]);
+    plane_distance_at(n.dot(p - v[0]), edge)
+}
+
+/// [`PlaneDistance`] of a point at signed height `h` above a light's plane,
+/// `edge` the square of the light's longest edge (or diagonal).
+#[inline]
+pub(crate) fn plane_distance_at(h: f32, edge: f32) -> PlaneDistance {
     let h2 = h * h;
     if h2 >= MIN_PLANE_DISTANCE * MIN_PLANE_DISTANCE * edge {
         PlaneDistance::Far
@@ -578,31 +648,10 @@ impl LightSampler {
         up: Vec3,
         sectors: &CosineSectors,
     ) -> Option<LightSample> {
-        let (p, p_error) = mesh.point_and_error(prim, bary);
-        let d = p - sp.p;
-        let dist_sq = d.length_squared();
-        if !(dist_sq > 0.0) || !dist_sq.is_finite() {
-            return None;
-        }
-        let dist = dist_sq.sqrt();
-        let wi = d / dist;
+        let at = LightPoint::new(mesh, prim, bary, sp.p)?;
         let pdf =
-            pmf * cosine_in_triangle_pdf(wi.dot(up), sectors.phi, sectors.a_plus, COSINE_TRIES);
-        if !(pdf > 0.0 && pdf.is_finite()) {
-            return None;
-        }
-        Some(LightSample {
-            wi,
-            dist,
-            p,
-            p_error,
-            n: self.normal[light as usize],
-            radiance: Vec3::ZERO,
-            pdf,
-            is_delta: false,
-            light,
-            prim,
-        })
+            pmf * cosine_in_triangle_pdf(at.wi.dot(up), sectors.phi, sectors.a_plus, COSINE_TRIES);
+        at.sample(self.normal[light as usize], pdf, light, prim)
     }
 
     /// Solid-angle density of direction `wi` towards triangle `v` (solid
@@ -866,14 +915,8 @@ impl LightSampler {
                 }
             }
         };
-        let (p, p_error) = mesh.point_and_error(prim, bary);
-        let d = p - sp.p;
-        let dist_sq = d.length_squared();
-        if !(dist_sq > 0.0) || !dist_sq.is_finite() {
-            return None;
-        }
-        let dist = dist_sq.sqrt();
-        let wi = d / dist;
+        let at = LightPoint::new(mesh, prim, bary, sp.p)?;
+        let (p, wi) = (at.p, at.wi);
         // The density from the final direction, by the same function as
         // `pdf_triangle_hit`: MIS needs both strategies to use one density,
         // and the f32 construction's own 1/Ω (from the vertex angles) drifts
@@ -883,24 +926,10 @@ impl LightSampler {
             PointSampling::SphericalF64 { omega } => pmf * Self::spherical_pdf_f64(v, sp, p, omega),
             PointSampling::Area => {
                 // Two-sided emitter: |cos θ_y|.
-                self.area_sampled_pdf(opts, light, pmf, dist_sq, wi.dot(n).abs())
+                self.area_sampled_pdf(opts, light, pmf, at.dist_sq, wi.dot(n).abs())
             }
         };
-        if !(pdf > 0.0 && pdf.is_finite()) {
-            return None;
-        }
-        Some(LightSample {
-            wi,
-            dist,
-            p,
-            p_error,
-            n,
-            radiance: Vec3::ZERO,
-            pdf,
-            is_delta: false,
-            light,
-            prim,
-        })
+        at.sample(n, pdf, light, prim)
     }
 
     /// Solid-angle density with which [`LightSampler::sample`] would have

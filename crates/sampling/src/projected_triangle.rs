@@ -74,6 +74,14 @@ fn lambert_edge(a: Vec3, b: Vec3, n: Vec3) -> (f32, f32) {
 #[inline]
 #[must_use]
 pub fn triangle_above_plane(v: [Vec3; 3], p: Vec3, n: Vec3, margin: f32) -> bool {
+    points_above_plane(&v, p, n, margin)
+}
+
+/// [`triangle_above_plane`] of any polygon's vertices `v` (a quad lamp's
+/// corners).
+#[inline]
+#[must_use]
+pub fn points_above_plane(v: &[Vec3], p: Vec3, n: Vec3, margin: f32) -> bool {
     v.iter().all(|&x| {
         let d = x - p;
         n.dot(d) > margin * d.length()
