@@ -7,7 +7,8 @@
 //!
 //! # Density
 //! The probability of a light is the product of the branch probabilities on
-//! its root-to-leaf path. Every light stores that path as a bit trail (bit k
+//! its root-to-leaf path (a four-way decision, below, is one branch over
+//! two levels). Every light stores that path as a bit trail (bit k
 //! = 1: right child at depth k), so [`LightBvh::pmf`] recomputes it for any
 //! light and point (for MIS) in O(depth), with exactly the arithmetic of
 //! [`LightBvh::sample`].
@@ -93,6 +94,31 @@
 //! session (huge-lamp ×0.86, large-light ×0.87; the quad test costs the
 //! small-light box and the default scene, whose quads are small, about
 //! 1.5 %).
+//!
+//! # Four-way decisions
+//! Where both children of a node are interior and neither has two leaves
+//! below it ([`Node::four`], from the tree's shape alone), the descent
+//! skips the children and decides among the node's four grandchildren at
+//! once, grandchild k with probability I_k / (I_0 + I_1 + I_2 + I_3), I
+//! its bounds' importance: one 4-wide evaluation
+//! ([`PairQuery::importances_with`], over the two children's pairs) for two
+//! levels, where the two-way decisions spent one per level with half its
+//! lanes repeating the other half. A decision just above two leaves stays
+//! two-way: it is where quad halves, triangles refined by their projected
+//! solid angles and whole quads are decided. `pmf_whole` reads two bits of
+//! the trail there; the rules for truncating and for reusing the point's
+//! coordinate take the smallest of the four probabilities as the
+//! decision's smaller side.
+//!
+//! The grandchildren's bounds are tighter than their parent's union, so
+//! the decision is also closer to each light's share. Measured (session
+//! 17 of wave 3; 128², 64 spp, depth 8): relMSE on many-lights 2.75e-2 →
+//! 2.43e-2 (sobol, −11.5 %, seeds 21–28) and 3.38e-2 → 3.00e-2
+//! (independent, −11.2 %), on veach-mis 3.73e-3 → 3.78e-3 (sobol, +1.4 %
+//! ± 1.8 %, seeds 21–36) and 9.77e-3 → 9.67e-3 (independent); the render's
+//! instructions (callgrind, 48², 16 spp, loading excluded) −11.4 % and
+//! −10.7 %. Scenes whose lights are single quads have no four-way node and
+//! render bit for bit as before.
 //!
 //! # Two-sided emitters
 //! Triangles emit on both sides, so their normal cone is a cone of lines:
@@ -504,7 +530,70 @@ impl PairQuery {
     /// MIS render of veach-mis and many-lights when evaluated one by one.
     #[inline]
     pub fn importances(&self, p: Vec3, n: Vec3) -> (f32, f32) {
-        let lanes = |x: [f32; 2]| Vec4::new(x[0], x[1], x[0], x[1]);
+        let v = QueryLanes::new(self, self).importances(p, n);
+        (v.x, v.y)
+    }
+
+    /// [`QueryBounds::importance`] of this pair's two siblings and then
+    /// `other`'s, in one 4-wide evaluation: the four grandchildren of a node
+    /// whose children's pairs these are, for its four-way decision
+    /// ([`LightBvh`] module docs, "Four-way decisions"). Each lane is
+    /// [`PairQuery::importances`]'s, bit for bit.
+    #[inline]
+    pub fn importances_with(&self, other: &PairQuery, p: Vec3, n: Vec3) -> Vec4 {
+        QueryLanes::new(self, other).importances(p, n)
+    }
+}
+
+/// Four bounds' query fields, one bound per lane: `a`'s pair in lanes 0
+/// and 1, `b`'s in lanes 2 and 3 (see [`PairQuery::importances_with`]).
+struct QueryLanes {
+    cx: Vec4,
+    cy: Vec4,
+    cz: Vec4,
+    d2_min: Vec4,
+    r2: Vec4,
+    wx: Vec4,
+    wy: Vec4,
+    wz: Vec4,
+    sin_theta_o: Vec4,
+    cos_theta_o: Vec4,
+    cos_theta_e: Vec4,
+    phi: Vec4,
+    two_sided: BVec4A,
+}
+
+impl QueryLanes {
+    #[inline(always)]
+    fn new(a: &PairQuery, b: &PairQuery) -> QueryLanes {
+        let lanes = |x: [f32; 2], y: [f32; 2]| Vec4::new(x[0], x[1], y[0], y[1]);
+        QueryLanes {
+            cx: lanes(a.cx, b.cx),
+            cy: lanes(a.cy, b.cy),
+            cz: lanes(a.cz, b.cz),
+            d2_min: lanes(a.d2_min, b.d2_min),
+            r2: lanes(a.r2, b.r2),
+            wx: lanes(a.wx, b.wx),
+            wy: lanes(a.wy, b.wy),
+            wz: lanes(a.wz, b.wz),
+            sin_theta_o: lanes(a.sin_theta_o, b.sin_theta_o),
+            cos_theta_o: lanes(a.cos_theta_o, b.cos_theta_o),
+            cos_theta_e: lanes(a.cos_theta_e, b.cos_theta_e),
+            phi: lanes(a.phi, b.phi),
+            two_sided: BVec4A::new(
+                a.two_sided[0],
+                a.two_sided[1],
+                b.two_sided[0],
+                b.two_sided[1],
+            ),
+        }
+    }
+
+    /// [`QueryBounds::importance`] of each lane's bounds at the receiver
+    /// (`p`, unit normal `n` or ZERO). The lanes run the scalar function's
+    /// operations in its order, so each result equals it.
+    #[inline(always)]
+    fn importances(&self, p: Vec3, n: Vec3) -> Vec4 {
         let zero = Vec4::ZERO;
         let one = Vec4::ONE;
         let safe_sqrt = |x: Vec4| x.max(zero).sqrt();
@@ -515,13 +604,13 @@ impl PairQuery {
         let sin_sub = |sin_a: Vec4, cos_a: Vec4, sin_b: Vec4, cos_b: Vec4| {
             Vec4::select(cos_a.cmpgt(cos_b), zero, sin_a * cos_b - cos_a * sin_b)
         };
-        let vx = Vec4::splat(p.x) - lanes(self.cx);
-        let vy = Vec4::splat(p.y) - lanes(self.cy);
-        let vz = Vec4::splat(p.z) - lanes(self.cz);
+        let vx = Vec4::splat(p.x) - self.cx;
+        let vy = Vec4::splat(p.y) - self.cy;
+        let vz = Vec4::splat(p.z) - self.cz;
         let dc2 = vx * vx + vy * vy + vz * vz;
-        let d2 = dc2.max(lanes(self.d2_min));
+        let d2 = dc2.max(self.d2_min);
         let inv = one / dc2.sqrt();
-        let r2 = lanes(self.r2);
+        let r2 = self.r2;
         // `v.normalize_or_zero()` is v·inv where inv is finite and positive.
         let finite = inv.is_finite_mask();
         let unit = finite & inv.cmpgt(zero);
@@ -534,28 +623,25 @@ impl PairQuery {
         let s2 = r2 * inv * inv;
         let cos_b = Vec4::select(outside, safe_sqrt(one - s2), Vec4::splat(-1.0));
         let sin_b = Vec4::select(outside, safe_sqrt(s2), zero);
-        let mut cos_w = lanes(self.wx) * wx + lanes(self.wy) * wy + lanes(self.wz) * wz;
-        let [ta, tb] = self.two_sided;
-        let two_sided = BVec4A::new(ta, tb, ta, tb);
-        cos_w = Vec4::select(two_sided, cos_w.abs(), cos_w);
+        let mut cos_w = self.wx * wx + self.wy * wy + self.wz * wz;
+        cos_w = Vec4::select(self.two_sided, cos_w.abs(), cos_w);
         let sin_w = safe_sqrt(one - cos_w * cos_w);
-        let (sin_o, cos_o) = (lanes(self.sin_theta_o), lanes(self.cos_theta_o));
+        let (sin_o, cos_o) = (self.sin_theta_o, self.cos_theta_o);
         let cos_x = cos_sub(sin_w, cos_w, sin_o, cos_o);
         let sin_x = sin_sub(sin_w, cos_w, sin_o, cos_o);
         let cos_p = cos_sub(sin_x, cos_x, sin_b, cos_b);
-        let lit = cos_p.cmpgt(lanes(self.cos_theta_e));
-        let mut importance = lanes(self.phi) * cos_p / d2;
+        let lit = cos_p.cmpgt(self.cos_theta_e);
+        let mut importance = self.phi * cos_p / d2;
         if n != Vec3::ZERO {
             let cos_i = (wx * n.x + wy * n.y + wz * n.z).abs();
             let sin_i = safe_sqrt(one - cos_i * cos_i);
             importance *= cos_sub(sin_i, cos_i, sin_b, cos_b);
         }
-        let importance = Vec4::select(
+        Vec4::select(
             lit & importance.is_finite_mask(),
             importance.max(zero),
             zero,
-        );
-        (importance.x, importance.y)
+        )
     }
 }
 
@@ -596,6 +682,9 @@ struct Node {
     /// in `LightBvh::quads` (`NO_QUAD` otherwise; set by
     /// [`LightBvh::set_triangles`]).
     quad: u32,
+    /// Interior node whose descent decides among its four grandchildren at
+    /// once (module docs, "Four-way decisions"; set by [`LightBvh::build`]).
+    four: bool,
 }
 
 /// [`Node::quad`] of a node that is no quad.
@@ -758,6 +847,61 @@ fn opens_truncation(pmf: f32, pl: f32) -> bool {
     !(pmf >= TRUNCATE_BELOW_PROBABILITY && pl.min(1.0 - pl) >= TRUNCATE_BELOW_PROBABILITY)
 }
 
+/// A node's decision among its four grandchildren (module docs, "Four-way
+/// decisions"): grandchild k with probability p_k = I_k / ΣI, I its
+/// bounds' importance.
+#[derive(Clone, Copy, Debug)]
+struct FourWay {
+    /// p_k, in the order (left's left, left's right, right's left, right's
+    /// right), as the pmf reports them.
+    p: Vec4,
+}
+
+impl FourWay {
+    /// The decision for importances `imp`; `None` when none is positive.
+    #[inline]
+    fn new(imp: Vec4) -> Option<FourWay> {
+        let total = (imp.x + imp.y) + (imp.z + imp.w);
+        (total > 0.0 && total.is_finite()).then(|| FourWay {
+            p: imp / Vec4::splat(total),
+        })
+    }
+
+    /// Whether it lets the descent truncate below it, on a path of
+    /// probability `pmf` so far: as [`opens_truncation`], with the smallest
+    /// of the four probabilities as the decision's smaller side.
+    #[inline]
+    fn opens_truncation(&self, pmf: f32) -> bool {
+        let smallest = self.p.min_element();
+        !(pmf >= TRUNCATE_BELOW_PROBABILITY && smallest >= TRUNCATE_BELOW_PROBABILITY)
+    }
+
+    /// The smallest probability that can be chosen (the reuse rule's
+    /// smaller side, [`REUSE_MIN_PROBABILITY`]).
+    #[inline]
+    fn smallest_positive(&self) -> f32 {
+        Vec4::select(self.p.cmpgt(Vec4::ZERO), self.p, Vec4::ONE).min_element()
+    }
+
+    /// The grandchild that the uniform `u` on [0, 1) picks, and `u`
+    /// rescaled to [0, 1) within its share. The shares are consecutive
+    /// intervals of lengths p_k (in f64) scaled to [0, 1); k counts the
+    /// interval ends at or below u, so a grandchild of zero probability
+    /// (an empty interval) is never picked, and u stays below the last end.
+    #[inline]
+    fn choose(&self, u: f64) -> (usize, f64) {
+        let q = self.p.to_array().map(|x| x as f64);
+        let ends = [q[0], q[0] + q[1], (q[0] + q[1]) + q[2]];
+        let total = ends[2] + q[3];
+        // `new` makes total positive and finite.
+        let x = (u * total).min(f64::from_bits(total.to_bits() - 1));
+        let k = (x >= ends[0]) as usize + (x >= ends[1]) as usize + (x >= ends[2]) as usize;
+        let start = [0.0, ends[0], ends[1], ends[2]][k];
+        let rest = ((x - start) / q[k]).clamp(0.0, ONE_MINUS_EPSILON_F64);
+        (k, if rest.is_finite() { rest } else { 0.0 })
+    }
+}
+
 /// The corners, in order around it, of the quad that triangles `a` and `b`
 /// make when they share an edge (two vertices at the same bits) and lie on
 /// opposite sides of it, if that quad is convex with every corner turning
@@ -852,6 +996,7 @@ fn build_into(
             child_or_light: light,
             is_leaf: true,
             quad: NO_QUAD,
+            four: false,
         };
         return b;
     }
@@ -877,6 +1022,7 @@ fn build_into(
         child_or_light: right_base,
         is_leaf: false,
         quad: NO_QUAD,
+        four: false,
     };
     b
 }
@@ -915,9 +1061,26 @@ impl LightBvh {
             child_or_light: 0,
             is_leaf: true,
             quad: NO_QUAD,
+            four: false,
         };
         bvh.nodes = vec![placeholder; 2 * items.len() - 1];
         build_into(&mut items, &mut bvh.nodes, 0, 0, None);
+        // Four-way decisions where both children are interior and neither
+        // has two leaves below it: a decision between two leaves (a quad's
+        // halves, triangles refined by their projected solid angles, a
+        // whole quad) stays a two-way one.
+        let interior_over_a_subtree = |nodes: &[Node], c: usize| {
+            let node = &nodes[c];
+            let above_two_leaves =
+                || nodes[c + 1].is_leaf && nodes[node.child_or_light as usize].is_leaf;
+            !node.is_leaf && !above_two_leaves()
+        };
+        for i in 0..bvh.nodes.len() {
+            let node = bvh.nodes[i];
+            bvh.nodes[i].four = !node.is_leaf
+                && interior_over_a_subtree(&bvh.nodes, i + 1)
+                && interior_over_a_subtree(&bvh.nodes, node.child_or_light as usize);
+        }
         // Bit trails, root to leaf (bit k = 1: right child at depth k).
         let mut stack = vec![(0usize, 0u64, 0u32)];
         while let Some((i, trail, depth)) = stack.pop() {
@@ -1087,6 +1250,16 @@ impl LightBvh {
                 let (light, q) = self.choose_by_power(i, stream.next_f64());
                 return Some((light, pmf * q));
             }
+            if node.four {
+                let (grandchildren, decision) = self.four_way(i, p, n, memo);
+                let decision = decision?;
+                truncatable |= decision.opens_truncation(pmf);
+                let (k, _) = decision.choose(uc as f64);
+                pmf *= decision.p[k];
+                i = grandchildren[k];
+                uc = stream.next();
+                continue;
+            }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n, memo);
             let total = cl + cr;
@@ -1213,6 +1386,21 @@ impl LightBvh {
                     whole_quad: true,
                 });
             }
+            if node.four {
+                let (grandchildren, decision) = self.four_way(i, p, n, memo);
+                let decision = decision?;
+                truncatable |= decision.opens_truncation(pmf);
+                reusing &=
+                    pmf as f64 * decision.smallest_positive() as f64 >= REUSE_MIN_PROBABILITY;
+                let uc = if reusing { u } else { stream.next() as f64 };
+                let (k, rest) = decision.choose(uc);
+                pmf *= decision.p[k];
+                i = grandchildren[k];
+                if reusing {
+                    u = rest;
+                }
+                continue;
+            }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n, memo);
             let total = cl + cr;
@@ -1291,6 +1479,19 @@ impl LightBvh {
                     node: i as u32,
                     pmf,
                 };
+            }
+            if node.four {
+                let (grandchildren, decision) = self.four_way(i, p, n, memo);
+                let Some(decision) = decision else {
+                    return Selected::Light(0.0);
+                };
+                truncatable |= decision.opens_truncation(pmf);
+                // Two bits of the trail: the child, then its child.
+                let k = 2 * (bits & 1) as usize + ((bits >> 1) & 1) as usize;
+                pmf *= decision.p[k];
+                i = grandchildren[k];
+                bits >>= 2;
+                continue;
             }
             let (l, r) = (i + 1, node.child_or_light as usize);
             let (cl, cr) = self.child_importances(l, r, p, n, memo);
@@ -1469,6 +1670,36 @@ impl LightBvh {
         }
         let sectors = CosineSectors::new_clipped_quad(q.corners, p, n)?;
         (sectors.phi >= crate::MIN_CLIPPED_COSINE_FORM_FACTOR * PI).then_some((n, sectors))
+    }
+
+    /// The four grandchildren of a node that decides four ways, in
+    /// [`FourWay`]'s order, and the decision among them for the receiver
+    /// (`p`, `n`) by their bounds' importances (through `memo`); `None`
+    /// when none has a positive importance there.
+    #[inline]
+    fn four_way(
+        &self,
+        i: usize,
+        p: Vec3,
+        n: Vec3,
+        memo: &mut LightMemo,
+    ) -> ([usize; 4], Option<FourWay>) {
+        let (l, r) = (i + 1, self.nodes[i].child_or_light as usize);
+        let grandchildren = [
+            l + 1,
+            self.nodes[l].child_or_light as usize,
+            r + 1,
+            self.nodes[r].child_or_light as usize,
+        ];
+        let imp = match memo.cached_grandchild_importances(i, p, n) {
+            Some(v) => v,
+            None => {
+                let v = self.pairs[l].importances_with(&self.pairs[r], p, n);
+                memo.keep_grandchild_importances(i, p, n, v);
+                v
+            }
+        };
+        (grandchildren, FourWay::new(imp))
     }
 
     /// Importances of the children `l`, `r` of an interior node: their
@@ -1787,6 +2018,50 @@ fn split(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A four-way decision picks each grandchild for the share of [0, 1)
+    /// its probability gives it (exactly, over a grid of u), never one of
+    /// zero probability (leading, middle or trailing, even at u's end),
+    /// and rescales u within the share to [0, 1) in order.
+    #[test]
+    fn four_way_choice_follows_its_probabilities() {
+        let cases = [
+            [1.0, 2.0, 3.0, 4.0],
+            [0.0, 2.0, 0.0, 4.0],
+            [3.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 5.0],
+            [7.0, 0.0, 0.0, 0.0],
+            [1e-30, 1.0, 1.0, 0.0],
+        ];
+        const N: usize = 100_000;
+        for imp in cases {
+            let decision = FourWay::new(Vec4::from_array(imp)).expect("positive");
+            let mut count = [0usize; 4];
+            let mut last_rest = [-1.0f64; 4];
+            let grid = (0..N).map(|j| (j as f64 + 0.5) / N as f64);
+            for u in [0.0].into_iter().chain(grid).chain([ONE_MINUS_EPSILON_F64]) {
+                let (k, rest) = decision.choose(u);
+                assert!(decision.p[k] > 0.0, "{imp:?} u {u}: picked {k}");
+                assert!((0.0..1.0).contains(&rest), "{imp:?} u {u}: rest {rest}");
+                assert!(rest >= last_rest[k], "{imp:?} u {u}: rest out of order");
+                last_rest[k] = rest;
+                count[k] += 1;
+            }
+            for (k, &c) in count.iter().enumerate() {
+                let share = c as f64 / (N + 2) as f64;
+                assert!(
+                    (share - decision.p[k] as f64).abs() <= 3.0 / N as f64,
+                    "{imp:?}: lane {k} share {share} vs {}",
+                    decision.p[k]
+                );
+            }
+        }
+        assert!(FourWay::new(Vec4::ZERO).is_none());
+        assert!(
+            FourWay::new(Vec4::splat(f32::MAX)).is_none(),
+            "overflowing total"
+        );
+    }
 
     /// The dithered coordinate stays in its 2^-23 cell (so strata keep their
     /// points), below 1, and spans the whole cell as the jitter does.

@@ -16,8 +16,9 @@
 //! by every input they read except the light sampler itself, so a result
 //! from the memo is bit for bit the one a recomputation would give:
 //! - the importances of two sibling children of the light BVH
-//!   (`LightBvh::child_importances`), keyed by the node and the receiver's
-//!   `p` and `n`;
+//!   (`LightBvh::child_importances`), and of a four-way node's four
+//!   grandchildren (`LightBvh::four_way`), keyed by the node and the
+//!   receiver's `p` and `n`;
 //! - the cosine sectors of a triangle light
 //!   (`lumis_sampling::projected_triangle::CosineSectors`), whole or clipped
 //!   at the receiver's horizon, keyed by the light, the receiver's `p` and
@@ -35,9 +36,9 @@
 //! [`crate::LightOptions`] (keys name neither): it may serve any number of
 //! receivers and paths (lumis-integrators keeps one per tile), but must not
 //! be carried to another scene or other options. It is plain data, about
-//! 1.3 KiB, on the stack; a miss costs a comparison.
+//! 1.7 KiB, on the stack; a miss costs a comparison.
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use lumis_sampling::projected_triangle::CosineSectors;
 
 /// Receiver key: the bits of a point and a direction.
@@ -83,6 +84,9 @@ pub struct LightMemo {
     /// `(left child + 1, receiver)`: 0 marks an empty slot.
     bvh_key: [(u32, PointKey); BVH_SLOTS],
     bvh_value: [(f32, f32); BVH_SLOTS],
+    /// `(node + 1, receiver)`: 0 marks an empty slot.
+    four_key: [(u32, PointKey); BVH_SLOTS],
+    four_value: [Vec4; BVH_SLOTS],
     /// `(light + 1, receiver's p and the normal, clipped)`: 0 marks an
     /// empty slot.
     sector_key: [(u32, PointKey, bool); SECTOR_SLOTS],
@@ -119,6 +123,8 @@ impl LightMemo {
         LightMemo {
             bvh_key: [(0, [0; 6]); BVH_SLOTS],
             bvh_value: [(0.0, 0.0); BVH_SLOTS],
+            four_key: [(0, [0; 6]); BVH_SLOTS],
+            four_value: [Vec4::ZERO; BVH_SLOTS],
             sector_key: [(0, [0; 6], false); SECTOR_SLOTS],
             sector_value: [None; SECTOR_SLOTS],
             cosine_key: [(0, [0; 6]); COSINE_SLOTS],
@@ -147,6 +153,22 @@ impl LightMemo {
         let slot = l % BVH_SLOTS;
         self.bvh_key[slot] = (l as u32 + 1, point_key(p, n));
         self.bvh_value[slot] = value;
+    }
+
+    /// The kept importances of the four grandchildren of node `i` (a node
+    /// that decides four ways), seen from (`p`, `n`), if any.
+    #[inline]
+    pub(crate) fn cached_grandchild_importances(&self, i: usize, p: Vec3, n: Vec3) -> Option<Vec4> {
+        let slot = i % BVH_SLOTS;
+        (self.four_key[slot] == (i as u32 + 1, point_key(p, n))).then(|| self.four_value[slot])
+    }
+
+    /// Keeps `value` as those importances.
+    #[inline]
+    pub(crate) fn keep_grandchild_importances(&mut self, i: usize, p: Vec3, n: Vec3, value: Vec4) {
+        let slot = i % BVH_SLOTS;
+        self.four_key[slot] = (i as u32 + 1, point_key(p, n));
+        self.four_value[slot] = value;
     }
 
     /// The cosine sectors of triangle light `light` seen from `p` about the

@@ -513,12 +513,14 @@ fn memo_changes_no_sample_and_no_density() {
     assert!(checked > 10_000, "{checked}");
 }
 
-/// The two-lane importance of sibling bounds is the scalar one, lane for
-/// lane, over random boxes, cones (one- and two-sided, points, spots, wide
-/// unions) and receivers inside and outside them, with and without a normal.
+/// The two-lane importance of sibling bounds, and the four-lane one of two
+/// pairs (a four-way decision's grandchildren), are the scalar one, lane
+/// for lane, over random boxes, cones (one- and two-sided, points, spots,
+/// wide unions) and receivers inside and outside them, with and without a
+/// normal.
 #[test]
 fn importance_pair_is_importance() {
-    use lumis_lights::{LightBounds, QueryBounds};
+    use lumis_lights::{LightBounds, PairQuery, QueryBounds};
     let mut rng = Pcg32::new(21, 5);
     let mut v3 = |s: f32| (rng.next_3d() - Vec3::splat(0.5)) * s;
     let mut bounds = Vec::new();
@@ -554,6 +556,19 @@ fn importance_pair_is_importance() {
             assert!(
                 x == ex && y == ey,
                 "{i} {j} {p} {n}: ({x}, {y}) vs ({ex}, {ey})"
+            );
+            // The four lanes: this pair, then the pair of the next two.
+            let (k, l) = ((i + 1) % bounds.len(), (j + 5) % bounds.len());
+            let four = PairQuery::new(&bounds[i], &bounds[j]).importances_with(
+                &PairQuery::new(&bounds[k], &bounds[l]),
+                p,
+                n,
+            );
+            let expected = [i, j, k, l].map(|b| bounds[b].importance(p, n));
+            assert_eq!(
+                four.to_array().map(f32::to_bits),
+                expected.map(f32::to_bits),
+                "{i} {j} {k} {l} {p} {n}"
             );
             compared += 1;
         }
