@@ -672,9 +672,12 @@ fn cone_union(a: Vec3, cos_a: f32, b: Vec3, cos_b: f32) -> (Vec3, f32) {
 }
 
 /// One node of the flattened tree: the left child follows its parent.
+/// Only what the descent reads at every step (12 bytes; its bounds are in
+/// `LightBvh::bounds`): with the bounds inside, a node took a cache line of
+/// its own, and the descent through many-lights' 72,000 nodes waited on
+/// memory.
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    bounds: LightBounds,
     /// Leaf: the light index; interior: the index of the right child.
     child_or_light: u32,
     is_leaf: bool,
@@ -694,6 +697,9 @@ const NO_QUAD: u32 = u32::MAX;
 #[derive(Clone, Debug, Default)]
 pub struct LightBvh {
     nodes: Vec<Node>,
+    /// Per node: the bounds of the light below it (the build's; the
+    /// descent reads them in query form, `query` and `pairs`).
+    bounds: Vec<LightBounds>,
     /// Per light index: its root-to-leaf bit trail, `u64::MAX` if not in the tree.
     trail: Vec<u64>,
     /// Per node: its bounds in query form (what the descent reads).
@@ -984,15 +990,17 @@ pub const PARALLEL_ITEMS: usize = 4096;
 fn build_into(
     items: &mut [(u32, LightBounds)],
     out: &mut [Node],
+    bounds_out: &mut [LightBounds],
     base: u32,
     depth: u32,
     boxes: Option<Boxes>,
 ) -> LightBounds {
     debug_assert_eq!(out.len(), 2 * items.len() - 1);
+    debug_assert_eq!(bounds_out.len(), out.len());
     if items.len() == 1 {
         let (light, b) = items[0];
+        bounds_out[0] = b;
         out[0] = Node {
-            bounds: b,
             child_or_light: light,
             is_leaf: true,
             quad: NO_QUAD,
@@ -1004,21 +1012,23 @@ fn build_into(
     let (left, right) = items.split_at_mut(mid);
     let (me, rest) = out.split_first_mut().expect("2n − 1 ≥ 1 nodes");
     let (left_out, right_out) = rest.split_at_mut(2 * mid - 1);
+    let (my_bounds, rest_bounds) = bounds_out.split_first_mut().expect("as many");
+    let (left_bounds, right_bounds) = rest_bounds.split_at_mut(2 * mid - 1);
     let right_base = base + 2 * mid as u32;
     let (bl, br) = if left.len() + right.len() > PARALLEL_ITEMS {
         rayon::join(
-            || build_into(left, left_out, base + 1, depth + 1, lb),
-            || build_into(right, right_out, right_base, depth + 1, rb),
+            || build_into(left, left_out, left_bounds, base + 1, depth + 1, lb),
+            || build_into(right, right_out, right_bounds, right_base, depth + 1, rb),
         )
     } else {
         (
-            build_into(left, left_out, base + 1, depth + 1, lb),
-            build_into(right, right_out, right_base, depth + 1, rb),
+            build_into(left, left_out, left_bounds, base + 1, depth + 1, lb),
+            build_into(right, right_out, right_bounds, right_base, depth + 1, rb),
         )
     };
     let b = bl.union(&br);
+    *my_bounds = b;
     *me = Node {
-        bounds: b,
         child_or_light: right_base,
         is_leaf: false,
         quad: NO_QUAD,
@@ -1042,6 +1052,7 @@ impl LightBvh {
             .collect();
         let mut bvh = LightBvh {
             nodes: Vec::new(),
+            bounds: Vec::new(),
             trail: vec![u64::MAX; num_lights],
             query: Vec::new(),
             pairs: Vec::new(),
@@ -1057,14 +1068,14 @@ impl LightBvh {
             return bvh;
         }
         let placeholder = Node {
-            bounds: items[0].1,
             child_or_light: 0,
             is_leaf: true,
             quad: NO_QUAD,
             four: false,
         };
         bvh.nodes = vec![placeholder; 2 * items.len() - 1];
-        build_into(&mut items, &mut bvh.nodes, 0, 0, None);
+        bvh.bounds = vec![items[0].1; 2 * items.len() - 1];
+        build_into(&mut items, &mut bvh.nodes, &mut bvh.bounds, 0, 0, None);
         // Four-way decisions where both children are interior and neither
         // has two leaves below it: a decision between two leaves (a quad's
         // halves, triangles refined by their projected solid angles, a
@@ -1098,11 +1109,7 @@ impl LightBvh {
                 stack.push((i + 1, trail, depth + 1));
             }
         }
-        bvh.query = bvh
-            .nodes
-            .iter()
-            .map(|n| QueryBounds::new(&n.bounds))
-            .collect();
+        bvh.query = bvh.bounds.iter().map(QueryBounds::new).collect();
         // The left child follows its parent; a leaf's unused entry pairs
         // its own bounds.
         bvh.pairs = (bvh.nodes.iter().enumerate())
@@ -1120,7 +1127,7 @@ impl LightBvh {
         let mut sum = 0.0f64;
         bvh.leaf_cdf.push(0.0);
         let mut rank = Vec::with_capacity(bvh.nodes.len());
-        for node in &bvh.nodes {
+        for (node, bounds) in bvh.nodes.iter().zip(&bvh.bounds) {
             rank.push(bvh.leaf_light.len() as u32);
             if node.is_leaf {
                 let light = node.child_or_light;
@@ -1128,7 +1135,7 @@ impl LightBvh {
                     *slot = bvh.leaf_light.len() as u32;
                 }
                 bvh.leaf_light.push(light);
-                sum += node.bounds.phi as f64;
+                sum += bounds.phi as f64;
                 bvh.leaf_cdf.push(sum);
             }
         }
@@ -1219,7 +1226,7 @@ impl LightBvh {
     /// a selector above the tree weighs the whole tree by.
     #[inline]
     pub fn root_bounds(&self) -> Option<&LightBounds> {
-        self.nodes.first().map(|n| &n.bounds)
+        self.bounds.first()
     }
 
     /// Select a light for the receiver (`p`, unit normal `n` or ZERO): the
@@ -1543,7 +1550,7 @@ impl LightBvh {
             let tri = |j: u32| self.triangles.get(j as usize).copied().flatten();
             if let (Some(a), Some(b)) = (tri(nl.child_or_light), tri(nr.child_or_light)) {
                 // A triangle leaf's cone axis is its unit normal.
-                let (na, nb) = (nl.bounds.w, nr.bounds.w);
+                let (na, nb) = (self.bounds[l].w, self.bounds[r].w);
                 let scale = (a.v.iter().chain(&b.v))
                     .fold(f32::MIN_POSITIVE, |m, v| m.max(v.abs().max_element()));
                 let coplanar = na.dot(nb).abs() > 1.0 - 1e-5
