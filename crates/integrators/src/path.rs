@@ -161,8 +161,6 @@ pub(crate) fn radiance(
 
     // A ray that escapes ends the path, after adding the environment (if any).
     loop {
-        // The next vertex's numbers, computed while the ray is traced.
-        sampler.precompute_next_groups();
         let Some(hit) = intersect(scene, params, &ray) else {
             l += beta * escaped_radiance(scene, params, &prev_sp, &ray, prev_delta, prev_pdf);
             break;
@@ -237,6 +235,12 @@ pub(crate) fn radiance(
         if !(wo.dot(ng_f) * wo_local.z > 0.0) {
             break;
         }
+
+        // The vertex scatters: its BSDF group is computed (with the next
+        // vertex's light group) while its light sample is taken. A path that
+        // ends at an emitter or escapes computes no groups for a vertex it
+        // never reaches.
+        sampler.precompute_next_groups();
 
         // --- Next event estimation: one light sample (segment + 1 ≤ D holds here).
         let sp = ShadingPoint {

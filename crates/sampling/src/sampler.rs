@@ -335,10 +335,13 @@ pub struct PixelSampler {
     dim: u32,
     /// Sobol: the current group's values in slot order (valid when dim % 4 != 0).
     group: [f32; 4],
-    /// Sobol: the values of groups `ahead_first` and `ahead_first + 1`,
-    /// computed together before they are drawn (`NO_GROUP`: none).
-    ahead: [[f32; 4]; 2],
+    /// Sobol: the values of groups `ahead_first` .. `ahead_first +
+    /// ahead_len` (two or three), computed before they are drawn, two at a
+    /// time (the first of three is the second of the pair before), group g
+    /// in slot g mod 4 (`NO_GROUP`: none).
+    ahead: [[f32; 4]; 4],
     ahead_first: u32,
+    ahead_len: u32,
     /// Independent: the stream. Sobol: unused.
     rng: Pcg32,
 }
@@ -363,8 +366,9 @@ impl PixelSampler {
                 key: 0,
                 dim: 0,
                 group: [0.0; 4],
-                ahead: [[0.0; 4]; 2],
+                ahead: [[0.0; 4]; 4],
                 ahead_first: NO_GROUP,
+                ahead_len: 0,
                 rng: Pcg32::for_sample(seed, pixel, sample_index),
             },
             SamplerKind::Sobol => {
@@ -380,8 +384,9 @@ impl PixelSampler {
                     key,
                     dim: 0,
                     group: [0.0; 4],
-                    ahead: [[0.0; 4]; 2],
+                    ahead: [[0.0; 4]; 4],
                     ahead_first: NO_GROUP,
+                    ahead_len: 0,
                     rng: Pcg32::default(),
                 }
             }
@@ -394,20 +399,43 @@ impl PixelSampler {
         self.kind
     }
 
-    /// Computes the next two groups now (the next vertex's light and BSDF
-    /// groups), for a caller about to do something long that does not need
-    /// them, such as tracing the ray that reaches that vertex: the groups'
+    /// Makes sure the next two groups (a vertex's light and BSDF groups)
+    /// are computed, for a caller about to do something long before it
+    /// draws the second, such as a vertex's light sample: the groups'
     /// chains of dependent multiplies then run beside that work instead of
-    /// stalling the vertex that draws them. The numbers drawn afterwards are
-    /// the same with or without this call. Independent: nothing to do.
+    /// stalling the draw. A group already computed (the second of the pair
+    /// before: the camera's pair brings the first vertex's light group) is
+    /// kept, and the one after the two is computed with the second, so a
+    /// vertex costs one pair. The numbers drawn afterwards are the same
+    /// with or without this call. Independent: nothing to do.
     #[inline]
     pub fn precompute_next_groups(&mut self) {
-        if self.kind == SamplerKind::Sobol {
-            let g = self.dim.div_ceil(4);
-            if g != self.ahead_first {
-                self.compute_ahead(g);
-            }
+        if self.kind != SamplerKind::Sobol {
+            return;
         }
+        let g = self.dim.div_ceil(4);
+        match self.ahead_slot(g) {
+            Some(k) if k + 1 < self.ahead_len => {}
+            Some(_) => {
+                let [a, b] = self.pair(g + 1);
+                self.ahead[(g as usize + 1) % 4] = a;
+                self.ahead[(g as usize + 2) % 4] = b;
+                self.ahead_first = g;
+                self.ahead_len = 3;
+            }
+            None => self.compute_ahead(g),
+        }
+    }
+
+    /// Group `g`'s place in the window `ahead` (0 for `ahead_first`), if
+    /// it is there.
+    #[inline(always)]
+    fn ahead_slot(&self, g: u32) -> Option<u32> {
+        if self.ahead_first == NO_GROUP {
+            return None;
+        }
+        let k = g.wrapping_sub(self.ahead_first);
+        (k < self.ahead_len).then_some(k)
     }
 
     /// Sets `self.group` to Sobol group `g` (slot order), from `ahead` when
@@ -418,34 +446,34 @@ impl PixelSampler {
     /// group not computed yet comes with the next one (the BSDF group with
     /// the light group). What a path does not use (the group after its last,
     /// a delta vertex's light group) costs instructions but no waiting.
-    #[inline]
+    #[inline(always)]
     fn fill_group(&mut self, g: u32) {
-        let ahead = if self.ahead_first == NO_GROUP {
-            None
-        } else {
-            match g.wrapping_sub(self.ahead_first) {
-                k @ (0 | 1) => Some(k as usize),
-                _ => None,
-            }
-        };
-        let k = ahead.unwrap_or_else(|| {
+        if self.ahead_slot(g).is_none() {
             self.compute_ahead(g);
-            0
-        });
-        self.group = self.ahead[k];
+        }
+        self.group = self.ahead[g as usize % 4];
     }
 
     /// Computes groups `g` and `g + 1` into `ahead`.
     #[inline]
     fn compute_ahead(&mut self, g: u32) {
-        self.ahead = if g + 1 < SOBOL_GROUPS {
+        let [a, b] = self.pair(g);
+        self.ahead[g as usize % 4] = a;
+        self.ahead[(g as usize + 1) % 4] = b;
+        self.ahead_first = g;
+        self.ahead_len = 2;
+    }
+
+    /// Groups `g` and `g + 1`, computed together.
+    #[inline]
+    fn pair(&self, g: u32) -> [[f32; 4]; 2] {
+        if g + 1 < SOBOL_GROUPS {
             let seeds = [g, g + 1].map(|g| (self.group_seed(g) >> 32) as u32);
             let [a, b] = sobol_4d_first_set_pair(self.index, seeds);
             [Self::in_slots(g, a), Self::in_slots(g + 1, b)]
         } else {
             [self.sobol_group(g), self.sobol_group(g + 1)]
-        };
-        self.ahead_first = g;
+        }
     }
 
     /// The hashed key of group `g` of this sample's pixel: its scramble seed
@@ -517,7 +545,7 @@ impl PixelSampler {
 
     /// Skips to the start of the next group (unless at one already) and
     /// returns its four numbers in slot order (see the layout).
-    #[inline]
+    #[inline(always)]
     pub fn next_4d(&mut self) -> [f32; 4] {
         match self.kind {
             SamplerKind::Independent => {
