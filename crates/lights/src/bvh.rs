@@ -106,19 +106,22 @@
 //! lanes repeating the other half. A decision just above two leaves stays
 //! two-way: it is where quad halves, triangles refined by their projected
 //! solid angles and whole quads are decided. `pmf_whole` reads two bits of
-//! the trail there; the rules for truncating and for reusing the point's
-//! coordinate take the smallest of the four probabilities as the
-//! decision's smaller side.
+//! the trail there. The descent may truncate below a four-way decision
+//! where the two two-way decisions it stands for would have let it
+//! (`FourWay::opens_truncation`, down the chosen child), so truncation
+//! happens as deep as before; the reuse of the point's coordinate takes
+//! the smallest positive of the four probabilities as the decision's
+//! smaller side.
 //!
 //! The grandchildren's bounds are tighter than their parent's union, so
 //! the decision is also closer to each light's share. Measured (session
 //! 17 of wave 3; 128², 64 spp, depth 8): relMSE on many-lights 2.75e-2 →
 //! 2.43e-2 (sobol, −11.5 %, seeds 21–28) and 3.38e-2 → 3.00e-2
-//! (independent, −11.2 %), on veach-mis 3.73e-3 → 3.78e-3 (sobol, +1.4 %
-//! ± 1.8 %, seeds 21–36) and 9.77e-3 → 9.67e-3 (independent); the render's
-//! instructions (callgrind, 48², 16 spp, loading excluded) −11.4 % and
-//! −10.7 %. Scenes whose lights are single quads have no four-way node and
-//! render bit for bit as before.
+//! (independent, −11.2 %), on veach-mis 3.73e-3 → 3.66e-3 (sobol, −1.9 %,
+//! seeds 21–36) and 9.77e-3 → 9.65e-3 (independent); the render's
+//! instructions (callgrind, 48², 16 spp, loading excluded) −11 % and −9 %.
+//! Scenes whose lights are single quads have no four-way node and render
+//! bit for bit as before.
 //!
 //! # Two-sided emitters
 //! Triangles emit on both sides, so their normal cone is a cone of lines:
@@ -874,12 +877,26 @@ impl FourWay {
     }
 
     /// Whether it lets the descent truncate below it, on a path of
-    /// probability `pmf` so far: as [`opens_truncation`], with the smallest
-    /// of the four probabilities as the decision's smaller side.
+    /// probability `pmf` so far, with grandchild `k` chosen: where the two
+    /// two-way decisions it stands for would ([`opens_truncation`] for the
+    /// child, then for its child with the path's probability through the
+    /// child), so that a path truncates where the same choices taken two
+    /// ways would. (The smallest of the four probabilities taken as the
+    /// decision's smaller side opened truncation sooner: veach-mis's relMSE
+    /// +3.4 % over this rule, 16 seeds.)
     #[inline]
-    fn opens_truncation(&self, pmf: f32) -> bool {
-        let smallest = self.p.min_element();
-        !(pmf >= TRUNCATE_BELOW_PROBABILITY && smallest >= TRUNCATE_BELOW_PROBABILITY)
+    fn opens_truncation(&self, pmf: f32, k: usize) -> bool {
+        let [a, b, c, d] = self.p.to_array();
+        let pl = (a + b) / ((a + b) + (c + d));
+        if opens_truncation(pmf, pl) {
+            return true;
+        }
+        let (child, (x, y)) = if k < 2 {
+            (pl, (a, b))
+        } else {
+            (1.0 - pl, (c, d))
+        };
+        opens_truncation(pmf * child, x / (x + y))
     }
 
     /// The smallest probability that can be chosen (the reuse rule's
@@ -1260,8 +1277,8 @@ impl LightBvh {
             if node.four {
                 let (grandchildren, decision) = self.four_way(i, p, n, memo);
                 let decision = decision?;
-                truncatable |= decision.opens_truncation(pmf);
                 let (k, _) = decision.choose(uc as f64);
+                truncatable |= decision.opens_truncation(pmf, k);
                 pmf *= decision.p[k];
                 i = grandchildren[k];
                 uc = stream.next();
@@ -1396,11 +1413,11 @@ impl LightBvh {
             if node.four {
                 let (grandchildren, decision) = self.four_way(i, p, n, memo);
                 let decision = decision?;
-                truncatable |= decision.opens_truncation(pmf);
                 reusing &=
                     pmf as f64 * decision.smallest_positive() as f64 >= REUSE_MIN_PROBABILITY;
                 let uc = if reusing { u } else { stream.next() as f64 };
                 let (k, rest) = decision.choose(uc);
+                truncatable |= decision.opens_truncation(pmf, k);
                 pmf *= decision.p[k];
                 i = grandchildren[k];
                 if reusing {
@@ -1492,9 +1509,9 @@ impl LightBvh {
                 let Some(decision) = decision else {
                     return Selected::Light(0.0);
                 };
-                truncatable |= decision.opens_truncation(pmf);
                 // Two bits of the trail: the child, then its child.
                 let k = 2 * (bits & 1) as usize + ((bits >> 1) & 1) as usize;
+                truncatable |= decision.opens_truncation(pmf, k);
                 pmf *= decision.p[k];
                 i = grandchildren[k];
                 bits >>= 2;
