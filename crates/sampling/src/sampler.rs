@@ -443,9 +443,10 @@ impl PixelSampler {
     ///
     /// A group is one long chain of dependent multiplies (about 23 ns), and
     /// two independent chains run side by side in the time of one: so a
-    /// group not computed yet comes with the next one (the BSDF group with
-    /// the light group). What a path does not use (the group after its last,
-    /// a delta vertex's light group) costs instructions but no waiting.
+    /// group not computed yet comes with the next one (a vertex's BSDF group
+    /// with the next vertex's light group, see `precompute_next_groups`).
+    /// What a path does not use (the light group after its last vertex, a
+    /// delta vertex's light group) costs instructions but no waiting.
     #[inline(always)]
     fn fill_group(&mut self, g: u32) {
         if self.ahead_slot(g).is_none() {
