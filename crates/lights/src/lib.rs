@@ -217,6 +217,12 @@ pub struct LightSampler {
     /// area sampling's density needs it per sample, and recomputing it was
     /// 2.5 % of the instructions of an MIS render of the small-light box.
     area: Vec<f32>,
+    /// Per light: the centroid of a triangle light and the squared radius
+    /// of its bounding sphere about it, [`angular_size`]'s (same
+    /// operations, so the same bits), kept: each light sample asks for the
+    /// angular size up to three times (cosine sampling, point sampling, the
+    /// density of a BSDF ray that hits the light).
+    bounding_sphere: Vec<(Vec3, f32)>,
     /// Per light: area density p_obj · p_tri / A of power selection + area
     /// sampling (0 for non-triangles).
     pdf_area: Vec<f32>,
@@ -294,12 +300,20 @@ pub const COSINE_MIN_ANGULAR_SIZE_WHOLE: f32 = 0.19;
 /// Ω ≤ 2π(1 − √(1 − (r/d)²)).
 #[inline]
 pub fn angular_size(v: [Vec3; 3], p: Vec3) -> f32 {
+    let (c, r2) = bounding_sphere(v);
+    sphere_angular_size(r2, c.distance_squared(p))
+}
+
+/// The sphere [`angular_size`] bounds triangle `v` by: its centroid and the
+/// largest squared distance of a vertex from it.
+#[inline]
+fn bounding_sphere(v: [Vec3; 3]) -> (Vec3, f32) {
     let c = (v[0] + v[1] + v[2]) * (1.0 / 3.0);
     let r2 = c
         .distance_squared(v[0])
         .max(c.distance_squared(v[1]))
         .max(c.distance_squared(v[2]));
-    sphere_angular_size(r2, c.distance_squared(p))
+    (c, r2)
 }
 
 /// (r/d)² of a sphere of squared radius `r2` whose centre is `d2` (squared)
@@ -430,6 +444,8 @@ impl LightSampler {
             s.power.push(phi);
             s.normal.push(mesh.point_on(prim as u32, Vec3::X).2);
             s.area.push(area);
+            s.bounding_sphere
+                .push(bounding_sphere(mesh.vertices(prim as u32)));
             keys.push((object as u64, phi));
         }
         s.power_sel = PowerSelector::build(&keys);
@@ -719,17 +735,23 @@ impl LightSampler {
     /// A function of the receiver and the triangle only, so that sampling
     /// and `pdf_triangle_hit` take the same branch.
     /// `memo` keeps the sectors per triangle light and receiver (see
-    /// [`LightMemo`]).
+    /// [`LightMemo`]). `size` is [`angular_size`]`(v, sp.p)`.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn cosine_sampling<'m>(
         opts: LightOptions,
         light: u32,
         v: [Vec3; 3],
         n: Vec3,
         sp: &ShadingPoint,
+        size: f32,
         memo: &'m mut LightMemo,
     ) -> Option<(Vec3, &'m CosineSectors)> {
         if opts.sampling != LightSampling::SolidAngle || !sp.cos_warp || sp.ns == Vec3::ZERO {
+            return None;
+        }
+        // A cheap exit for every small light, before the memo.
+        if size < COSINE_MIN_ANGULAR_SIZE {
             return None;
         }
         // The decision (which hemisphere, clipped or not), kept for the
@@ -740,7 +762,7 @@ impl LightSampler {
         let (up, clipped) = match memo.cached_cosine_decision(light, sp.p, sp.ns) {
             Some(decision) => decision,
             None => {
-                let decision = Self::cosine_decision(light, v, n, sp, memo);
+                let decision = Self::cosine_decision(light, v, n, sp, size, memo);
                 memo.keep_cosine_decision(light, sp.p, sp.ns, decision);
                 decision
             }
@@ -765,13 +787,10 @@ impl LightSampler {
         v: [Vec3; 3],
         n: Vec3,
         sp: &ShadingPoint,
+        size: f32,
         memo: &mut LightMemo,
     ) -> Option<(Vec3, bool)> {
-        // A cheap exit for every small light (COSINE_MIN_ANGULAR_SIZE).
-        let size = angular_size(v, sp.p);
-        if size < COSINE_MIN_ANGULAR_SIZE {
-            return None;
-        }
+        // (`cosine_sampling` returned for sizes below COSINE_MIN_ANGULAR_SIZE.)
         let up = facing_normal(v, sp.p, sp.ns);
         if triangle_above_plane(v, sp.p, up, COSINE_MIN_ELEVATION) {
             if size < COSINE_MIN_ANGULAR_SIZE_WHOLE {
@@ -833,12 +852,16 @@ impl LightSampler {
     /// triangle's plane, and for solid angles outside
     /// [`MIN_SPHERICAL_SOLID_ANGLE`]..=[`MAX_SPHERICAL_SOLID_ANGLE`] (the
     /// lower bound in f32 only: near the plane a large triangle is a thin
-    /// sliver, not a small one).
+    /// sliver, not a small one). `size` is [`angular_size`]`(v, p)`.
     #[inline]
-    fn point_sampling(opts: LightOptions, v: [Vec3; 3], n: Vec3, p: Vec3) -> PointSampling {
-        if opts.sampling != LightSampling::SolidAngle
-            || angular_size(v, p) < MIN_SPHERICAL_ANGULAR_SIZE
-        {
+    fn point_sampling(
+        opts: LightOptions,
+        v: [Vec3; 3],
+        n: Vec3,
+        p: Vec3,
+        size: f32,
+    ) -> PointSampling {
+        if Self::area_sampled_by_size(opts, size) {
             return PointSampling::Area;
         }
         match plane_distance(v, n, p) {
@@ -883,11 +906,18 @@ impl LightSampler {
             return None;
         }
         let n = self.normal[light as usize];
+        let size = self.angular_size_of(light, sp.p);
+        if Self::area_sampled_by_size(opts, size) {
+            return self.sample_triangle_area(opts, mesh, sp, light, prim, pmf, n, u_pt);
+        }
         let v = mesh.vertices(prim);
-        if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, memo) {
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, size, memo) {
             return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, sectors, u_pt);
         }
-        let sampling = Self::point_sampling(opts, v, n, sp.p);
+        let sampling = Self::point_sampling(opts, v, n, sp.p, size);
+        if sampling == PointSampling::Area {
+            return self.sample_triangle_area(opts, mesh, sp, light, prim, pmf, n, u_pt);
+        }
         let warped = || {
             if sp.cos_warp && sp.ns != Vec3::ZERO {
                 sample_bilinear(u_pt, cosine_warp_weights(v, sp.p, sp.ns))
@@ -903,17 +933,7 @@ impl LightSampler {
                     in_f64::sample_spherical_triangle(v.map(Vec3::as_dvec3), sp.p.as_dvec3(), u)?;
                 b.as_vec3()
             }
-            PointSampling::Area => {
-                // The seed's parallelogram method for the seed's options (the
-                // baseline); otherwise Heitz's map, which keeps the Sobol
-                // pair's strata (direct lighting of the small-light box at
-                // 64 spp: relMSE −34 %).
-                if opts == LightOptions::SEED {
-                    sample_triangle(v[0], v[1], v[2], u_pt).1
-                } else {
-                    sample_triangle_low_distortion(u_pt)
-                }
-            }
+            PointSampling::Area => return None, // handled above
         };
         let at = LightPoint::new(mesh, prim, bary, sp.p)?;
         let (p, wi) = (at.p, at.wi);
@@ -924,12 +944,62 @@ impl LightSampler {
         let pdf = match sampling {
             PointSampling::Spherical { omega } => pmf * Self::spherical_pdf(v, sp, wi, omega),
             PointSampling::SphericalF64 { omega } => pmf * Self::spherical_pdf_f64(v, sp, p, omega),
-            PointSampling::Area => {
-                // Two-sided emitter: |cos θ_y|.
-                self.area_sampled_pdf(opts, light, pmf, at.dist_sq, wi.dot(n).abs())
-            }
+            PointSampling::Area => return None,
         };
         at.sample(n, pdf, light, prim)
+    }
+
+    /// [`LightSampler::sample_triangle`] by area: p_ω = pmf · d² / (A |cos θ_y|).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn sample_triangle_area(
+        &self,
+        opts: LightOptions,
+        mesh: &TriangleMesh,
+        sp: &ShadingPoint,
+        light: u32,
+        prim: u32,
+        pmf: f32,
+        n: Vec3,
+        u_pt: Vec2,
+    ) -> Option<LightSample> {
+        // The seed's parallelogram method for the seed's options (the
+        // baseline); otherwise Heitz's map, which keeps the Sobol pair's
+        // strata (direct lighting of the small-light box at 64 spp: relMSE
+        // −34 %).
+        let bary = if opts == LightOptions::SEED {
+            let v = mesh.vertices(prim);
+            sample_triangle(v[0], v[1], v[2], u_pt).1
+        } else {
+            sample_triangle_low_distortion(u_pt)
+        };
+        let at = LightPoint::new(mesh, prim, bary, sp.p)?;
+        // Two-sided emitter: |cos θ_y|.
+        let pdf = self.area_sampled_pdf(opts, light, pmf, at.dist_sq, at.wi.dot(n).abs());
+        at.sample(n, pdf, light, prim)
+    }
+
+    /// [`angular_size`] of triangle light `light` from `p`, from its kept
+    /// bounding sphere (the same bits).
+    #[inline]
+    fn angular_size_of(&self, light: u32, p: Vec3) -> f32 {
+        let (c, r2) = self.bounding_sphere[light as usize];
+        sphere_angular_size(r2, c.distance_squared(p))
+    }
+
+    /// Whether a triangle light of angular size `size` is sampled by area
+    /// from the receiver for that alone: under area sampling, or too small
+    /// for spherical sampling ([`MIN_SPHERICAL_ANGULAR_SIZE`]), hence for
+    /// cosine sampling too ([`COSINE_MIN_ANGULAR_SIZE`] is larger). Then
+    /// [`LightSampler::cosine_sampling`] would answer `None` and
+    /// [`LightSampler::point_sampling`] `Area`: this answers without the
+    /// triangle's vertices or the memo. Every light of the small-light box,
+    /// of Veach's scene and of the 300 lights is this small from nearly
+    /// every receiver.
+    #[inline(always)]
+    fn area_sampled_by_size(opts: LightOptions, size: f32) -> bool {
+        const _: () = assert!(MIN_SPHERICAL_ANGULAR_SIZE <= COSINE_MIN_ANGULAR_SIZE);
+        opts.sampling != LightSampling::SolidAngle || size < MIN_SPHERICAL_ANGULAR_SIZE
     }
 
     /// Solid-angle density with which [`LightSampler::sample`] would have
@@ -983,19 +1053,27 @@ impl LightSampler {
         if !(pmf > 0.0) || prim as usize >= mesh.triangles.len() {
             return 0.0;
         }
-        let v = mesh.vertices(prim);
         let n = self.normal[light as usize];
-        if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, memo) {
-            let cos = (d / dist_sq.sqrt()).dot(up);
-            let pdf = pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
-            return if pdf.is_nan() { 0.0 } else { pdf };
-        }
-        let pdf = match Self::point_sampling(opts, v, n, sp.p) {
+        let size = self.angular_size_of(light, sp.p);
+        let sampling = if Self::area_sampled_by_size(opts, size) {
+            PointSampling::Area
+        } else {
+            let v = mesh.vertices(prim);
+            if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, size, memo) {
+                let cos = (d / dist_sq.sqrt()).dot(up);
+                let pdf =
+                    pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
+                return if pdf.is_nan() { 0.0 } else { pdf };
+            }
+            Self::point_sampling(opts, v, n, sp.p, size)
+        };
+        let v = || mesh.vertices(prim);
+        let pdf = match sampling {
             PointSampling::Spherical { omega } => {
-                pmf * Self::spherical_pdf(v, sp, d / dist_sq.sqrt(), omega)
+                pmf * Self::spherical_pdf(v(), sp, d / dist_sq.sqrt(), omega)
             }
             PointSampling::SphericalF64 { omega } => {
-                pmf * Self::spherical_pdf_f64(v, sp, p_hit, omega)
+                pmf * Self::spherical_pdf_f64(v(), sp, p_hit, omega)
             }
             PointSampling::Area => {
                 let abs_cos_y = d.dot(n).abs() / dist_sq.sqrt();
