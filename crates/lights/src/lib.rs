@@ -1156,3 +1156,58 @@ impl LightSampler {
             .map(|g| (g.key as u32, g.power, g.lights.len()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lumis_materials::Bsdf;
+    use lumis_sampling::rng::Pcg32;
+
+    /// A light's kept bounding sphere gives [`angular_size`]'s bits from
+    /// any receiver, so the area fast path (`area_sampled_by_size`) decides
+    /// exactly as the full decision (`cosine_sampling`, then
+    /// `point_sampling`) would: the images do not depend on it.
+    #[test]
+    fn kept_bounding_sphere_gives_angular_size_bit_for_bit() {
+        let mut rng = Pcg32::new(17, 3);
+        let mut mesh = TriangleMesh::default();
+        let mut r = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+        for i in 0..64u32 {
+            let o = r() * 10.0 - 5.0;
+            let s = 0.01 + 2.0 * r().x;
+            mesh.positions
+                .extend([o, o + (r() - 0.5) * s, o + (r() - 0.5) * s]);
+            mesh.normals.extend([Vec3::ZERO; 3]);
+            mesh.uvs.extend([Vec2::ZERO; 3]);
+            mesh.triangles.push([3 * i, 3 * i + 1, 3 * i + 2]);
+            mesh.material.push(0);
+            mesh.object.push(0);
+        }
+        let diffuse = Bsdf::Diffuse {
+            albedo: Vec3::splat(0.5),
+        };
+        let materials = [Material {
+            emission: Vec3::ONE,
+            ..Material::new("lamp".to_string(), diffuse)
+        }];
+        let sampler = LightSampler::build(&mesh, &materials);
+        assert_eq!(sampler.lights().len(), 64);
+        let (mut small, mut large) = (0, 0);
+        for _ in 0..2000 {
+            let p = r() * 14.0 - 7.0;
+            for (light, l) in sampler.lights().iter().enumerate() {
+                let Light::Triangle { prim } = *l;
+                let want = angular_size(mesh.vertices(prim), p);
+                let got = sampler.angular_size_of(light as u32, p);
+                assert_eq!(got.to_bits(), want.to_bits(), "light {light} from {p}");
+                if got < MIN_SPHERICAL_ANGULAR_SIZE {
+                    small += 1;
+                } else {
+                    large += 1;
+                }
+            }
+        }
+        // Both sides of the threshold were seen.
+        assert!(small > 1000 && large > 1000, "{small} small, {large} large");
+    }
+}
