@@ -915,9 +915,6 @@ impl LightSampler {
             return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, sectors, u_pt);
         }
         let sampling = Self::point_sampling(opts, v, n, sp.p, size);
-        if sampling == PointSampling::Area {
-            return self.sample_triangle_area(opts, mesh, sp, light, prim, pmf, n, u_pt);
-        }
         let warped = || {
             if sp.cos_warp && sp.ns != Vec3::ZERO {
                 sample_bilinear(u_pt, cosine_warp_weights(v, sp.p, sp.ns))
@@ -926,6 +923,9 @@ impl LightSampler {
             }
         };
         let bary = match sampling {
+            PointSampling::Area => {
+                return self.sample_triangle_area(opts, mesh, sp, light, prim, pmf, n, u_pt);
+            }
             PointSampling::Spherical { .. } => sample_spherical_triangle(v, sp.p, warped())?.0,
             PointSampling::SphericalF64 { .. } => {
                 let u = warped().as_dvec2();
@@ -933,7 +933,6 @@ impl LightSampler {
                     in_f64::sample_spherical_triangle(v.map(Vec3::as_dvec3), sp.p.as_dvec3(), u)?;
                 b.as_vec3()
             }
-            PointSampling::Area => return None, // handled above
         };
         let at = LightPoint::new(mesh, prim, bary, sp.p)?;
         let (p, wi) = (at.p, at.wi);
@@ -944,7 +943,7 @@ impl LightSampler {
         let pdf = match sampling {
             PointSampling::Spherical { omega } => pmf * Self::spherical_pdf(v, sp, wi, omega),
             PointSampling::SphericalF64 { omega } => pmf * Self::spherical_pdf_f64(v, sp, p, omega),
-            PointSampling::Area => return None,
+            PointSampling::Area => return None, // returned above, by area
         };
         at.sample(n, pdf, light, prim)
     }
