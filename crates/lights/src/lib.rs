@@ -374,17 +374,26 @@ pub(crate) fn plane_distance_at(h: f32, edge: f32) -> PlaneDistance {
     }
 }
 
-/// How a triangle light's point is sampled from a receiver when it is not
-/// cosine-sampled: a function of the receiver and the triangle only, so
-/// that a light sample and the density of a BSDF ray that hits the light
-/// take the same branch.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum PointSampling {
+/// How a triangle light's point is sampled from a receiver
+/// ([`LightSampler::triangle_sampling`]): a function of the receiver and the
+/// triangle only, so that a light sample and the density of a BSDF ray that
+/// hits the light take the same branch. `v` are the triangle's vertices
+/// (not loaded for area sampling).
+#[derive(Clone, Copy, Debug)]
+enum TriangleSampling<'m> {
     /// Uniform by area.
     Area,
+    /// By the receiver's cosine about `up`, from the sectors of the
+    /// triangle (or its part) in that hemisphere
+    /// ([`LightSampler::cosine_sampling`]).
+    Cosine {
+        v: [Vec3; 3],
+        up: Vec3,
+        sectors: &'m CosineSectors,
+    },
     /// Uniform over the spherical triangle of solid angle `omega`
     /// (cosine-warped for non-delta receivers), in f32.
-    Spherical { omega: f32 },
+    Spherical { v: [Vec3; 3], omega: f32 },
     /// The same in f64 (`lumis_sampling::spherical_triangle::in_f64`), for
     /// a receiver near the triangle's plane ([`PlaneDistance::Near`]). Area
     /// sampling there has unbounded variance: a receiver at height h beside
@@ -392,7 +401,7 @@ enum PointSampling {
     /// (measured by area: the furnace box's NEE mean, whose walls see each
     /// other edge-on near every corner, ranged from 1.4 % low to 27 % high
     /// over 64 renders of 32², 16 spp; by this, ±0.5 %, as MIS).
-    SphericalF64 { omega: f64 },
+    SphericalF64 { v: [Vec3; 3], omega: f64 },
 }
 
 /// Cosine directions tried per light sample before giving up (no sample).
@@ -705,7 +714,7 @@ impl LightSampler {
         pdf_area * dist_sq / abs_cos_y
     }
 
-    /// [`LightSampler::spherical_pdf`] of [`PointSampling::SphericalF64`]:
+    /// [`LightSampler::spherical_pdf`] of [`TriangleSampling::SphericalF64`]:
     /// the direction from `sp.p` to `p_light`, its inverse and Ω in f64
     /// (the bilinear warp in f32, as sampled).
     #[inline]
@@ -846,42 +855,63 @@ impl LightSampler {
         self.cosine_light_sample(mesh, sp, light, prim, bary, pmf, up, sectors)
     }
 
-    /// How triangle `v` (unit normal `n`) is point-sampled from `p` (see
-    /// [`PointSampling`]): by area under area sampling, for triangles of
-    /// angular size below [`MIN_SPHERICAL_ANGULAR_SIZE`], for `p` on the
-    /// triangle's plane, and for solid angles outside
+    /// How triangle light `light` = `prim` is sampled from `sp` (see
+    /// [`TriangleSampling`]), the one decision of [`LightSampler::sample_triangle`]
+    /// and [`LightSampler::pdf_triangle_hit`]:
+    /// - by area under area sampling and for triangles of angular size
+    ///   below [`MIN_SPHERICAL_ANGULAR_SIZE`] ([`LightSampler::area_sampled_by_size`],
+    ///   answered without the vertices or the memo);
+    /// - else by the receiver's cosine where [`LightSampler::cosine_sampling`] says so;
+    /// - else by [`LightSampler::point_sampling`].
+    #[inline]
+    fn triangle_sampling<'m>(
+        &self,
+        opts: LightOptions,
+        mesh: &TriangleMesh,
+        light: u32,
+        prim: u32,
+        sp: &ShadingPoint,
+        memo: &'m mut LightMemo,
+    ) -> TriangleSampling<'m> {
+        let size = self.angular_size_of(light, sp.p);
+        if Self::area_sampled_by_size(opts, size) {
+            return TriangleSampling::Area;
+        }
+        let v = mesh.vertices(prim);
+        let n = self.normal[light as usize];
+        if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, size, memo) {
+            return TriangleSampling::Cosine { v, up, sectors };
+        }
+        Self::point_sampling(v, n, sp.p)
+    }
+
+    /// How triangle `v` (unit normal `n`) is point-sampled from `p` under
+    /// solid-angle sampling when it is neither small
+    /// ([`LightSampler::area_sampled_by_size`]) nor cosine-sampled: by area
+    /// for `p` on the triangle's plane and for solid angles outside
     /// [`MIN_SPHERICAL_SOLID_ANGLE`]..=[`MAX_SPHERICAL_SOLID_ANGLE`] (the
     /// lower bound in f32 only: near the plane a large triangle is a thin
-    /// sliver, not a small one). `size` is [`angular_size`]`(v, p)`.
+    /// sliver, not a small one), else over the spherical triangle.
     #[inline]
-    fn point_sampling(
-        opts: LightOptions,
-        v: [Vec3; 3],
-        n: Vec3,
-        p: Vec3,
-        size: f32,
-    ) -> PointSampling {
-        if Self::area_sampled_by_size(opts, size) {
-            return PointSampling::Area;
-        }
+    fn point_sampling(v: [Vec3; 3], n: Vec3, p: Vec3) -> TriangleSampling<'static> {
         match plane_distance(v, n, p) {
             PlaneDistance::Far => {
                 let omega = triangle_solid_angle(v, p);
                 if (MIN_SPHERICAL_SOLID_ANGLE..=MAX_SPHERICAL_SOLID_ANGLE).contains(&omega) {
-                    PointSampling::Spherical { omega }
+                    TriangleSampling::Spherical { v, omega }
                 } else {
-                    PointSampling::Area
+                    TriangleSampling::Area
                 }
             }
             PlaneDistance::Near => {
                 let omega = in_f64::triangle_solid_angle(v.map(Vec3::as_dvec3), p.as_dvec3());
                 if omega > 0.0 && omega <= f64::from(MAX_SPHERICAL_SOLID_ANGLE) {
-                    PointSampling::SphericalF64 { omega }
+                    TriangleSampling::SphericalF64 { v, omega }
                 } else {
-                    PointSampling::Area
+                    TriangleSampling::Area
                 }
             }
-            PlaneDistance::On => PointSampling::Area,
+            PlaneDistance::On => TriangleSampling::Area,
         }
     }
 
@@ -906,44 +936,37 @@ impl LightSampler {
             return None;
         }
         let n = self.normal[light as usize];
-        let size = self.angular_size_of(light, sp.p);
-        if Self::area_sampled_by_size(opts, size) {
-            return self.sample_triangle_area(opts, mesh, sp, light, prim, pmf, n, u_pt);
-        }
-        let v = mesh.vertices(prim);
-        if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, size, memo) {
-            return self.sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, sectors, u_pt);
-        }
-        let sampling = Self::point_sampling(opts, v, n, sp.p, size);
-        let warped = || {
+        let warped = |v: [Vec3; 3]| {
             if sp.cos_warp && sp.ns != Vec3::ZERO {
                 sample_bilinear(u_pt, cosine_warp_weights(v, sp.p, sp.ns))
             } else {
                 u_pt
             }
         };
-        let bary = match sampling {
-            PointSampling::Area => {
+        // The spherical densities come from the final direction, by the same
+        // functions as `pdf_triangle_hit`: MIS needs both strategies to use
+        // one density, and the f32 construction's own 1/Ω (from the vertex
+        // angles) drifts from it for small Ω.
+        let (at, pdf) = match self.triangle_sampling(opts, mesh, light, prim, sp, memo) {
+            TriangleSampling::Area => {
                 return self.sample_triangle_area(opts, mesh, sp, light, prim, pmf, n, u_pt);
             }
-            PointSampling::Spherical { .. } => sample_spherical_triangle(v, sp.p, warped())?.0,
-            PointSampling::SphericalF64 { .. } => {
-                let u = warped().as_dvec2();
+            TriangleSampling::Cosine { v, up, sectors } => {
+                return self
+                    .sample_triangle_cosine(mesh, sp, light, prim, pmf, v, up, sectors, u_pt);
+            }
+            TriangleSampling::Spherical { v, omega } => {
+                let bary = sample_spherical_triangle(v, sp.p, warped(v))?.0;
+                let at = LightPoint::new(mesh, prim, bary, sp.p)?;
+                (at, pmf * Self::spherical_pdf(v, sp, at.wi, omega))
+            }
+            TriangleSampling::SphericalF64 { v, omega } => {
+                let u = warped(v).as_dvec2();
                 let (b, _) =
                     in_f64::sample_spherical_triangle(v.map(Vec3::as_dvec3), sp.p.as_dvec3(), u)?;
-                b.as_vec3()
+                let at = LightPoint::new(mesh, prim, b.as_vec3(), sp.p)?;
+                (at, pmf * Self::spherical_pdf_f64(v, sp, at.p, omega))
             }
-        };
-        let at = LightPoint::new(mesh, prim, bary, sp.p)?;
-        let (p, wi) = (at.p, at.wi);
-        // The density from the final direction, by the same function as
-        // `pdf_triangle_hit`: MIS needs both strategies to use one density,
-        // and the f32 construction's own 1/Ω (from the vertex angles) drifts
-        // from it for small Ω.
-        let pdf = match sampling {
-            PointSampling::Spherical { omega } => pmf * Self::spherical_pdf(v, sp, wi, omega),
-            PointSampling::SphericalF64 { omega } => pmf * Self::spherical_pdf_f64(v, sp, p, omega),
-            PointSampling::Area => return None, // returned above, by area
         };
         at.sample(n, pdf, light, prim)
     }
@@ -990,9 +1013,9 @@ impl LightSampler {
     /// from the receiver for that alone: under area sampling, or too small
     /// for spherical sampling ([`MIN_SPHERICAL_ANGULAR_SIZE`]), hence for
     /// cosine sampling too ([`COSINE_MIN_ANGULAR_SIZE`] is larger). Then
-    /// [`LightSampler::cosine_sampling`] would answer `None` and
-    /// [`LightSampler::point_sampling`] `Area`: this answers without the
-    /// triangle's vertices or the memo. Every light of the small-light box,
+    /// [`LightSampler::cosine_sampling`] would answer `None`, and area
+    /// sampling is what the solid-angle mode always chose for them: this
+    /// answers without the triangle's vertices or the memo. Every light of the small-light box,
     /// of Veach's scene and of the 300 lights is this small from nearly
     /// every receiver.
     #[inline(always)]
@@ -1052,31 +1075,20 @@ impl LightSampler {
         if !(pmf > 0.0) || prim as usize >= mesh.triangles.len() {
             return 0.0;
         }
-        let n = self.normal[light as usize];
-        let size = self.angular_size_of(light, sp.p);
-        let sampling = if Self::area_sampled_by_size(opts, size) {
-            PointSampling::Area
-        } else {
-            let v = mesh.vertices(prim);
-            if let Some((up, sectors)) = Self::cosine_sampling(opts, light, v, n, sp, size, memo) {
-                let cos = (d / dist_sq.sqrt()).dot(up);
-                let pdf =
-                    pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES);
-                return if pdf.is_nan() { 0.0 } else { pdf };
-            }
-            Self::point_sampling(opts, v, n, sp.p, size)
-        };
-        let v = || mesh.vertices(prim);
-        let pdf = match sampling {
-            PointSampling::Spherical { omega } => {
-                pmf * Self::spherical_pdf(v(), sp, d / dist_sq.sqrt(), omega)
-            }
-            PointSampling::SphericalF64 { omega } => {
-                pmf * Self::spherical_pdf_f64(v(), sp, p_hit, omega)
-            }
-            PointSampling::Area => {
-                let abs_cos_y = d.dot(n).abs() / dist_sq.sqrt();
+        let pdf = match self.triangle_sampling(opts, mesh, light, prim, sp, memo) {
+            TriangleSampling::Area => {
+                let abs_cos_y = d.dot(self.normal[light as usize]).abs() / dist_sq.sqrt();
                 self.area_sampled_pdf(opts, light, pmf, dist_sq, abs_cos_y)
+            }
+            TriangleSampling::Cosine { up, sectors, .. } => {
+                let cos = (d / dist_sq.sqrt()).dot(up);
+                pmf * cosine_in_triangle_pdf(cos, sectors.phi, sectors.a_plus, COSINE_TRIES)
+            }
+            TriangleSampling::Spherical { v, omega } => {
+                pmf * Self::spherical_pdf(v, sp, d / dist_sq.sqrt(), omega)
+            }
+            TriangleSampling::SphericalF64 { v, omega } => {
+                pmf * Self::spherical_pdf_f64(v, sp, p_hit, omega)
             }
         };
         if pdf.is_nan() { 0.0 } else { pdf }
