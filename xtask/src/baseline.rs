@@ -44,6 +44,11 @@ pub struct Entry {
     pub rel_mse: f64,
     /// relMSE without the worst 0.1 % of pixels: what the checks compare.
     pub rel_mse_trimmed: f64,
+    /// `rel_mse_trimmed` with the reference's own noise taken out
+    /// ([`crate::stats::rel_mse_trimmed_less_reference_noise`]): for the
+    /// report's ratios between variants, never compared with the baseline.
+    #[serde(default)]
+    pub rel_mse_trimmed_net: f64,
     pub mse: f64,
     pub mae: f64,
     pub spp: u32,
@@ -222,6 +227,7 @@ mod tests {
             seed: 1,
             rel_mse,
             rel_mse_trimmed: rel_mse,
+            rel_mse_trimmed_net: rel_mse,
             mse: rel_mse,
             mae: rel_mse,
             spp: 1,

@@ -161,7 +161,8 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
     for (name, path, reference) in &work {
         let scene = engine::load_scene(path)?;
         let (w, h) = scale_to(mode.width, reference)?;
-        let (ref_mean, _) = reference.at(w as usize, h as usize)?;
+        let (ref_mean, ref_var) = reference.at(w as usize, h as usize)?;
+        let reference_rel_mse = stats::reference_rel_mse(&ref_mean, &ref_var);
         let (bw, bh) = scale_to(mode.bias_width, reference)?;
         let (bias_ref_mean, bias_ref_var) = reference.at(bw as usize, bh as usize)?;
         // Per-sample variances of a block mean (per sample of each of the
@@ -219,6 +220,9 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                     seed: job.seed,
                     rel_mse: err.rel_mse,
                     rel_mse_trimmed: err.rel_mse_trimmed,
+                    rel_mse_trimmed_net: stats::rel_mse_trimmed_less_reference_noise(
+                        &r.image, &ref_mean, &ref_var,
+                    ),
                     mse: err.mse,
                     mae: err.mae,
                     spp: r.spp,
@@ -389,6 +393,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                 m.seconds,
                 &m.commit[..m.commit.len().min(10)]
             ),
+            reference_rel_mse,
             runs,
             strip,
         });

@@ -57,6 +57,9 @@ pub struct SceneRun {
     pub width: u32,
     pub height: u32,
     pub reference: String,
+    /// The reference's own noise in a render's relMSE against it
+    /// ([`crate::stats::reference_rel_mse`]), at this size.
+    pub reference_rel_mse: f64,
     pub runs: Vec<IntegratorRun>,
     /// Strip file name (in the report directory) and its budget.
     pub strip: Option<(String, f64)>,
@@ -391,6 +394,7 @@ mod tests {
                     seed: 1,
                     rel_mse: k / b,
                     rel_mse_trimmed: k / b,
+                    rel_mse_trimmed_net: k / b,
                     mse: k / b,
                     mae: 0.1,
                     spp: (b / 4.0) as u32,
@@ -430,6 +434,7 @@ mod tests {
                 width: 64,
                 height: 64,
                 reference: "test".into(),
+                reference_rel_mse: 0.0,
                 runs: vec![run("bsdf", 4.0), run("nee", 1.0), run("mis", 1.0)],
                 strip: Some(("strip-demo.png".into(), 64.0)),
             }],

@@ -48,6 +48,68 @@ pub fn errors(img: &Img, reference: &Img) -> Errors {
     }
 }
 
+/// The reference's own share of a render's relMSE against it, per pixel:
+/// `Σ_c var(ref) / (ref² + REL_EPS)` over the channels, `var` the variance
+/// of the reference's mean (`var_of_mean`).
+///
+/// A render `a` and the reference `r` are independent unbiased estimates of
+/// one image, so E[(a − r)²] = var(a) + var(r): [`errors`] overstates a
+/// render's own relMSE by this amount. A ratio of two renders' relMSE is
+/// pulled towards 1 by it, the more so the better the renders (Sobol at 64
+/// spp is within a factor of a few of a 4096-spp independent reference).
+fn reference_noise_per_pixel(reference: &Img, var_of_mean: &Img) -> Vec<f64> {
+    assert_eq!(
+        (reference.width, reference.height),
+        (var_of_mean.width, var_of_mean.height)
+    );
+    reference
+        .pixels
+        .iter()
+        .zip(&var_of_mean.pixels)
+        .map(|(r, v)| {
+            (0..3)
+                .map(|c| (r[c] as f64, v[c] as f64))
+                .filter(|(r, v)| r.is_finite() && v.is_finite())
+                .map(|(r, v)| v / (r * r + REL_EPS))
+                .sum()
+        })
+        .collect()
+}
+
+/// The mean of [`reference_noise_per_pixel`] per channel: what the
+/// reference adds to [`errors`]'s (untrimmed) relMSE in expectation.
+pub fn reference_rel_mse(reference: &Img, var_of_mean: &Img) -> f64 {
+    let n = reference_noise_per_pixel(reference, var_of_mean);
+    n.iter().sum::<f64>() / (n.len() * 3).max(1) as f64
+}
+
+/// [`errors`]'s trimmed relMSE with the reference's noise taken out pixel
+/// by pixel (each pixel's relative squared error less its
+/// [`reference_noise_per_pixel`], then the worst 0.1 % dropped): an estimate
+/// of the render's own trimmed relMSE, which may come out negative for a
+/// render hardly noisier than the reference.
+pub fn rel_mse_trimmed_less_reference_noise(img: &Img, reference: &Img, var_of_mean: &Img) -> f64 {
+    assert_eq!((img.width, img.height), (reference.width, reference.height));
+    let noise = reference_noise_per_pixel(reference, var_of_mean);
+    let mut per_pixel: Vec<f64> = img
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .zip(&noise)
+        .map(|((a, r), n)| {
+            let e: f64 = (0..3)
+                .map(|c| {
+                    let (x, r) = (a[c] as f64, r[c] as f64);
+                    let d = if x.is_finite() { x - r } else { 1e10 };
+                    d * d / (r * r + REL_EPS)
+                })
+                .sum();
+            e - n
+        })
+        .collect();
+    lumis_integrators::trimmed_mean(&mut per_pixel, 3)
+}
+
 /// The per-test level that keeps the family-wise error rate at `alpha` over
 /// `tests` independent tests (Šidák 1967): 1 − (1 − α)^(1/m).
 pub fn sidak_alpha(alpha: f64, tests: usize) -> f64 {
@@ -313,6 +375,54 @@ mod tests {
         let u1 = 1.0 - rng.next_f64();
         let u2 = rng.next_f64();
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Two renders' relMSE against a noisy reference, less the reference's
+    /// own (`reference_rel_mse`), give the ratio of their true relMSE: here
+    /// 1/4, where the raw ratio is 1/2 (the reference's noise is half the
+    /// second render's). Fixed seed; 3 × 65 536 samples put the estimate
+    /// within about 1 % of 1/4.
+    #[test]
+    fn reference_noise_comes_out_of_a_relmse_ratio() {
+        let (w, h) = (256, 256);
+        let mut rng = Rng::new(11, 3);
+        let (var_a, var_b, var_ref) = (0.25e-4, 1e-4, 0.5e-4);
+        let mut truth = Img::new(w, h);
+        for p in &mut truth.pixels {
+            *p = Vec3::new(
+                0.2 + rng.next_f64() as f32,
+                0.2 + rng.next_f64() as f32,
+                0.2 + rng.next_f64() as f32,
+            );
+        }
+        let noisy = |var: f64, rng: &mut Rng| {
+            let mut img = truth.clone();
+            for p in &mut img.pixels {
+                for c in 0..3 {
+                    p[c] += (var.sqrt() * gauss(rng)) as f32;
+                }
+            }
+            img
+        };
+        let reference = noisy(var_ref, &mut rng);
+        let (a, b) = (noisy(var_a, &mut rng), noisy(var_b, &mut rng));
+        let mut var = Img::new(w, h);
+        for p in &mut var.pixels {
+            *p = Vec3::splat(var_ref as f32);
+        }
+        let n = reference_rel_mse(&reference, &var);
+        let (ea, eb) = (errors(&a, &reference).rel_mse, errors(&b, &reference).rel_mse);
+        let raw = ea / eb;
+        let net = (ea - n) / (eb - n);
+        assert!((raw - 0.5).abs() < 0.02, "raw ratio {raw}");
+        assert!((net - 0.25).abs() < 0.01, "ratio without the reference's noise {net}");
+        // The trimmed form, pixel by pixel, agrees (Gaussian noise: the
+        // trimmed 0.1 % hardly matter).
+        let (ta, tb) = (
+            rel_mse_trimmed_less_reference_noise(&a, &reference, &var),
+            rel_mse_trimmed_less_reference_noise(&b, &reference, &var),
+        );
+        assert!((ta / tb - 0.25).abs() < 0.01, "trimmed ratio {}", ta / tb);
     }
 
     #[test]

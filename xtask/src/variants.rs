@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 
 use lumis_integrators::IntegratorKind;
 
+use crate::baseline::Entry;
 use crate::engine::{VARIANTS, Variant};
 use crate::report::SceneRun;
 
@@ -19,10 +20,12 @@ fn label(v: Variant) -> &'static str {
 /// variant (`mis` with `mis-independent`, `mis-area-power`), and the NEE/BSDF
 /// claim table; empty when a scene has no such pair.
 ///
-/// At equal rays: the ratio of trimmed relMSE at the same ray budget. At
-/// equal time: the ratio of relMSE × seconds (the cost; relMSE ∝ 1/time for
-/// an unbiased estimator, so this is the relMSE ratio the two would reach in
-/// the same time).
+/// At equal rays: the ratio of trimmed relMSE at the same ray budget, and
+/// the ratio of (untrimmed) relMSE with the reference's own noise taken out
+/// of both ([`crate::stats::reference_rel_mse`]; "—" where a render is not
+/// clearly above that noise). At equal time: the ratio of relMSE × seconds
+/// (the cost; relMSE ∝ 1/time for an unbiased estimator, so this is the
+/// relMSE ratio the two would reach in the same time).
 pub fn comparison_md(s: &SceneRun) -> String {
     let mut out = String::new();
     for v in VARIANTS.into_iter().filter(|v| *v != Variant::DEFAULT) {
@@ -45,13 +48,16 @@ fn twin_table(s: &SceneRun, v: Variant) -> String {
                 continue;
             }
             let rays = a.rel_mse_trimmed / b.rel_mse_trimmed.max(1e-300);
+            let net = net_ratio(a, b, s.reference_rel_mse)
+                .map_or_else(|| "—".to_string(), |q| format!("{q:.3}"));
             let time = a.seconds / b.seconds.max(1e-9);
             let _ = writeln!(
                 rows,
-                "| {} | {} | {:.3} | {:.3} | {:.3} |",
+                "| {} | {} | {:.3} | {} | {:.3} | {:.3} |",
                 r.integrator,
                 a.budget,
                 rays,
+                net,
                 time,
                 rays * time
             );
@@ -61,11 +67,20 @@ fn twin_table(s: &SceneRun, v: Variant) -> String {
         return rows;
     }
     let mut t = format!(
-        "\n| integrator | rays/px | relMSE default / {other} (equal rays) | time default / {other} | relMSE default / {other} (equal time) |\n"
+        "\n| integrator | rays/px | relMSE default / {other} (equal rays) | same, reference noise out | time default / {other} | relMSE default / {other} (equal time) |\n"
     );
-    t.push_str("|---|---:|---:|---:|---:|\n");
+    t.push_str("|---|---:|---:|---:|---:|---:|\n");
     t.push_str(&rows);
     t
+}
+
+/// The ratio of two renders' trimmed relMSE with the reference's own noise
+/// (`n` per channel on average) taken out of both. `None` unless both
+/// renders stand clearly above it (relMSE above 2n): close to it the
+/// difference is mostly the noise of the noise.
+fn net_ratio(a: &Entry, b: &Entry, n: f64) -> Option<f64> {
+    (a.rel_mse_trimmed > 2.0 * n && b.rel_mse_trimmed > 2.0 * n)
+        .then(|| a.rel_mse_trimmed_net / b.rel_mse_trimmed_net)
 }
 
 /// The seed's claim, kept visible: at the largest budget, NEE's relMSE over
