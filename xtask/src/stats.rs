@@ -411,11 +411,17 @@ mod tests {
             *p = Vec3::splat(var_ref as f32);
         }
         let n = reference_rel_mse(&reference, &var);
-        let (ea, eb) = (errors(&a, &reference).rel_mse, errors(&b, &reference).rel_mse);
+        let (ea, eb) = (
+            errors(&a, &reference).rel_mse,
+            errors(&b, &reference).rel_mse,
+        );
         let raw = ea / eb;
         let net = (ea - n) / (eb - n);
         assert!((raw - 0.5).abs() < 0.02, "raw ratio {raw}");
-        assert!((net - 0.25).abs() < 0.01, "ratio without the reference's noise {net}");
+        assert!(
+            (net - 0.25).abs() < 0.01,
+            "ratio without the reference's noise {net}"
+        );
         // The trimmed form, pixel by pixel, agrees (Gaussian noise: the
         // trimmed 0.1 % hardly matter).
         let (ta, tb) = (
