@@ -15,6 +15,7 @@
 //! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
 //! | [`spherical_triangle`] | uniform spherical-triangle sampling (Arvo), bilinear cosine warp, inverses |
 //! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
+//! | [`math`] | `f32` elementary functions for hot paths (arcsine), error-bounded |
 //! | [`measure`] | area ↔ solid-angle density conversions |
 //! | [`mis`] | balance and power heuristics for multiple importance sampling |
 //! | [`frame`] | [`Frame`]: orthonormal basis from a normal (Duff et al. 2017) |
@@ -38,6 +39,7 @@ pub mod alias;
 pub mod chi2;
 pub mod distribution2d;
 pub mod frame;
+pub mod math;
 pub mod measure;
 pub mod mis;
 pub mod projected_triangle;

@@ -33,18 +33,20 @@ const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 /// `$V2`, `$V3`): expanded here for f32 and in [`in_f64`] for f64.
 ///
 /// `$refine(v, p, b, u_x, c′)` may polish Arvo's vertex c′ on arc a–c
-/// (identity in f32, Newton's method in f64).
+/// (identity in f32, Newton's method in f64); `$asin` is the arcsine
+/// (`crate::math::asin` in f32, within 2.1·10⁻⁷ and inlined, where libm's
+/// call showed in profiles; `f64::asin` in f64).
 macro_rules! spherical_triangle_routines {
-    ($f:ident, $V2:ident, $V3:ident, $refine:path) => {
+    ($f:ident, $V2:ident, $V3:ident, $refine:path, $asin:path) => {
         /// Angle between two unit vectors, accurate for nearly (anti)parallel ones
         /// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2), or π − 2·asin(|a + b|/2)
         /// past a right angle), where acos(a·b) loses half its digits.
-        #[inline]
+        #[inline(always)]
         pub fn angle_between(a: $V3, b: $V3) -> $f {
             if a.dot(b) < 0.0 {
-                core::$f::consts::PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
+                core::$f::consts::PI - 2.0 * $asin(((a + b).length() / 2.0).min(1.0))
             } else {
-                2.0 * ((b - a).length() / 2.0).min(1.0).asin()
+                2.0 * $asin(((b - a).length() / 2.0).min(1.0))
             }
         }
 
@@ -201,7 +203,7 @@ macro_rules! spherical_triangle_routines {
     };
 }
 
-spherical_triangle_routines!(f32, Vec2, Vec3, keep_arc_vertex);
+spherical_triangle_routines!(f32, Vec2, Vec3, keep_arc_vertex, crate::math::asin);
 
 /// The f32 construction keeps Arvo's c′ as it is (the baseline's numbers).
 #[inline(always)]
@@ -237,7 +239,7 @@ fn keep_arc_vertex(_v: [Vec3; 3], _p: Vec3, _b: Vec3, _u_x: f32, cp: Vec3) -> Ve
 pub mod in_f64 {
     use glam::{DVec2, DVec3};
 
-    spherical_triangle_routines!(f64, DVec2, DVec3, refine_arc_vertex);
+    spherical_triangle_routines!(f64, DVec2, DVec3, refine_arc_vertex, f64::asin);
 
     /// Newton's method on Arvo's vertex c′ (unit, on arc a–c): the point
     /// q(t) = v0 + t·(v2 − v0) of the triangle's edge whose sub-triangle
