@@ -271,6 +271,9 @@ pub struct Accel {
     /// (stable Rust has no prefetch intrinsic elsewhere).
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     prefetch: bool,
+    /// The tree is at most [`MAX_DEPTH_WITHOUT_SPILL`] levels deep: the
+    /// traversal runs with a [`Stack`] that cannot spill.
+    spill_free: bool,
     isa: Isa,
     build_time: Duration,
 }
@@ -288,14 +291,36 @@ const PREFETCH_MIN_BYTES: usize = 1 << 20;
 /// live; deeper trees spill to a `Vec` instead of failing.
 const STACK: usize = 256;
 
+/// Deepest tree (levels of nodes, the root's is 1) whose traversal never
+/// needs more than [`STACK`] entries: at a node of level d at most 7 entries
+/// wait per level above it, 7·(d − 1), and the node adds up to 8 before it
+/// takes one (the sorted push writes all 8 lanes), so 7·(D − 1) + 8 ≤ STACK.
+const MAX_DEPTH_WITHOUT_SPILL: usize = (STACK - WIDTH) / (WIDTH - 1) + 1;
+
 /// LIFO of traversal entries (`u64`: see [`Accel::nearest_child`]) on the call
-/// stack, spilling to the heap past [`STACK`] (never, for obvhs's trees).
-/// Growing the spill is a cold call apart, so that the length stays in a
-/// register on the hot path.
-struct Stack {
+/// stack. With `SPILL` it spills to the heap past [`STACK`]; without, the
+/// tree is known to be shallow enough ([`MAX_DEPTH_WITHOUT_SPILL`]) and
+/// overflowing it is a bug (a panic, never memory unsafety).
+///
+/// Without the spill the traversal loop calls nothing that returns: the
+/// call that grows the spill clobbered every vector register, so the
+/// compiler kept the ray's constants in memory and reloaded them at every
+/// node. Without it (and with POPCNT for the count of entered children),
+/// the 5 k-triangle trace (`examples/trace.rs`, callgrind) spends 2.9 % fewer
+/// instructions in closest-hit traversal and 9.6 % fewer in any-hit.
+struct Stack<const SPILL: bool> {
     buf: [MaybeUninit<u64>; STACK],
     len: usize,
     spill: Vec<u64>,
+}
+
+/// A spill-free [`Stack`] overflowed: the depth bound was wrong.
+#[cold]
+#[inline(never)]
+fn stack_bound_broken() -> ! {
+    panic!(
+        "BVH traversal stack overflow in a tree checked to be at most {MAX_DEPTH_WITHOUT_SPILL} levels deep"
+    )
 }
 
 #[cold]
@@ -304,7 +329,7 @@ fn spill_push(spill: &mut Vec<u64>, e: u64) {
     spill.push(e);
 }
 
-impl Stack {
+impl<const SPILL: bool> Stack<SPILL> {
     #[inline(always)]
     fn new() -> Self {
         Self {
@@ -319,14 +344,16 @@ impl Stack {
         if self.len < STACK {
             self.buf[self.len] = MaybeUninit::new(e);
             self.len += 1;
-        } else {
+        } else if SPILL {
             spill_push(&mut self.spill, e);
+        } else {
+            stack_bound_broken();
         }
     }
 
     #[inline(always)]
     fn pop(&mut self) -> Option<u64> {
-        if !self.spill.is_empty() {
+        if SPILL && !self.spill.is_empty() {
             return self.spill.pop();
         }
         if self.len == 0 {
@@ -517,10 +544,12 @@ impl Accel {
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
         let bytes = nodes.len() * std::mem::size_of::<Node8>()
             + leaf.len() * std::mem::size_of::<LeafTri>();
+        let spill_free = wide::depth(&nodes) <= MAX_DEPTH_WITHOUT_SPILL;
         Accel {
             nodes,
             scene_slack,
             prefetch: bytes > PREFETCH_MIN_BYTES,
+            spill_free,
             tris: leaf,
             filter_bits: Vec::new(),
             isa,
@@ -650,17 +679,31 @@ impl Accel {
             return None;
         }
         let r = PreparedRay::new(ray, self.scene_slack)?;
+        if self.spill_free {
+            self.closest_in::<FILTER, false>(&r, filter)
+        } else {
+            self.closest_in::<FILTER, true>(&r, filter)
+        }
+    }
+
+    /// Closest hit in the instruction set of `self.isa`.
+    #[inline(always)]
+    fn closest_in<const FILTER: bool, const SPILL: bool>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
         {
             match self.isa {
                 // SAFETY: `isa` is only Avx2/Avx512 when the CPU has those
                 // features (`Isa::detect`, `set_isa`).
-                Isa::Avx512 => return unsafe { self.closest_avx512::<FILTER>(&r, filter) },
-                Isa::Avx2 => return unsafe { self.closest_avx2::<FILTER>(&r, filter) },
+                Isa::Avx512 => return unsafe { self.closest_avx512::<FILTER, SPILL>(r, filter) },
+                Isa::Avx2 => return unsafe { self.closest_avx2::<FILTER, SPILL>(r, filter) },
                 Isa::Portable => {}
             }
         }
-        self.closest::<FILTER, ISA_PORTABLE>(&r, filter)
+        self.closest::<FILTER, ISA_PORTABLE, SPILL>(r, filter)
     }
 
     #[inline(always)]
@@ -671,56 +714,70 @@ impl Accel {
         let Some(r) = PreparedRay::new(ray, self.scene_slack) else {
             return false;
         };
+        if self.spill_free {
+            self.any_in::<FILTER, false>(&r, filter)
+        } else {
+            self.any_in::<FILTER, true>(&r, filter)
+        }
+    }
+
+    /// Any hit in the instruction set of `self.isa`.
+    #[inline(always)]
+    fn any_in<const FILTER: bool, const SPILL: bool>(
+        &self,
+        r: &PreparedRay,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> bool {
         #[cfg(target_arch = "x86_64")]
         {
             match self.isa {
-                // SAFETY: as in `closest_dispatch`.
-                Isa::Avx512 => return unsafe { self.any_avx512::<FILTER>(&r, filter) },
-                Isa::Avx2 => return unsafe { self.any_avx2::<FILTER>(&r, filter) },
+                // SAFETY: as in `closest_in`.
+                Isa::Avx512 => return unsafe { self.any_avx512::<FILTER, SPILL>(r, filter) },
+                Isa::Avx2 => return unsafe { self.any_avx2::<FILTER, SPILL>(r, filter) },
                 Isa::Portable => {}
             }
         }
-        self.any::<FILTER, ISA_PORTABLE>(&r, filter)
+        self.any::<FILTER, ISA_PORTABLE, SPILL>(r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn closest_avx2<const FILTER: bool>(
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn closest_avx2<const FILTER: bool, const SPILL: bool>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> Option<Hit> {
-        self.closest::<FILTER, ISA_AVX2>(r, filter)
+        self.closest::<FILTER, ISA_AVX2, SPILL>(r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-    unsafe fn closest_avx512<const FILTER: bool>(
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl")]
+    unsafe fn closest_avx512<const FILTER: bool, const SPILL: bool>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> Option<Hit> {
-        self.closest::<FILTER, ISA_AVX2>(r, filter)
+        self.closest::<FILTER, ISA_AVX2, SPILL>(r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn any_avx2<const FILTER: bool>(
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn any_avx2<const FILTER: bool, const SPILL: bool>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
-        self.any::<FILTER, ISA_AVX2>(r, filter)
+        self.any::<FILTER, ISA_AVX2, SPILL>(r, filter)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-    unsafe fn any_avx512<const FILTER: bool>(
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt,avx512f,avx512vl")]
+    unsafe fn any_avx512<const FILTER: bool, const SPILL: bool>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
-        self.any::<FILTER, ISA_AVX2>(r, filter)
+        self.any::<FILTER, ISA_AVX2, SPILL>(r, filter)
     }
 
     /// The 8-lane node test in the instruction set `ISA`.
@@ -754,12 +811,12 @@ impl Accel {
     /// then sits between a node and the next). The sort was tried for
     /// any-hit rays too (which need no order) and cost ×0.85 there.
     #[inline(always)]
-    fn nearest_child<const ISA: u8>(
+    fn nearest_child<const ISA: u8, const SPILL: bool>(
         &self,
         n: &Node8,
         r: &NodeRay,
         t_best: f32,
-        stack: &mut Stack,
+        stack: &mut Stack<SPILL>,
     ) -> Option<u32> {
         #[cfg(target_arch = "x86_64")]
         if ISA == ISA_AVX2 {
@@ -817,18 +874,19 @@ impl Accel {
     /// entry distance is beyond the closest hit so far is skipped. The
     /// nearest child is visited at once, not pushed.
     #[inline(always)]
-    fn closest<const FILTER: bool, const ISA: u8>(
+    fn closest<const FILTER: bool, const ISA: u8, const SPILL: bool>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> Option<Hit> {
         let nodes = &self.nodes[..];
-        let mut stack = Stack::new();
+        let mut stack = Stack::<SPILL>::new();
         let mut t_best = r.t_max;
         let mut best: Option<(usize, f32, f32)> = None;
         let mut node = 0usize;
         'traverse: loop {
-            let nearest = self.nearest_child::<ISA>(&nodes[node], &r.node, t_best, &mut stack);
+            let nearest =
+                self.nearest_child::<ISA, SPILL>(&nodes[node], &r.node, t_best, &mut stack);
             let mut next = match nearest.or_else(|| stack.pop_nearer(t_best)) {
                 Some(child) => child,
                 None => break 'traverse,
@@ -866,13 +924,13 @@ impl Accel {
 
     /// Any hit: no ordering, stops at the first accepted hit.
     #[inline(always)]
-    fn any<const FILTER: bool, const ISA: u8>(
+    fn any<const FILTER: bool, const ISA: u8, const SPILL: bool>(
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
     ) -> bool {
         let nodes = &self.nodes[..];
-        let mut stack = Stack::new();
+        let mut stack = Stack::<SPILL>::new();
         let mut node = 0usize;
         'traverse: loop {
             let n = &nodes[node];
@@ -964,14 +1022,74 @@ impl Accel {
 
 #[cfg(test)]
 mod tests {
-    use super::{STACK, Stack};
+    use super::{Accel, MAX_DEPTH_WITHOUT_SPILL, STACK, Stack, WIDTH};
+    use crate::Ray;
+    use crate::test_util::bumpy_sphere;
+    use glam::Vec3;
+
+    /// Past its capacity the spill-free stack panics (a broken depth
+    /// bound is a bug, never a wrong hit or memory unsafety).
+    #[test]
+    #[should_panic(expected = "stack overflow")]
+    fn spill_free_stack_panics_past_its_capacity() {
+        let mut stack = Stack::<false>::new();
+        for i in 0..=STACK as u64 {
+            stack.push(i);
+        }
+    }
+
+    /// The bound is the deepest tree whose traversal fits: one level more
+    /// would not.
+    #[test]
+    fn spill_free_depth_bound_is_tight() {
+        let need = |d: usize| (WIDTH - 1) * (d - 1) + WIDTH;
+        assert!(need(MAX_DEPTH_WITHOUT_SPILL) <= STACK);
+        assert!(need(MAX_DEPTH_WITHOUT_SPILL + 1) > STACK);
+    }
+
+    /// The spill-free traversal (what every tree obvhs builds gets) and the
+    /// spilling one give the same hits, bit for bit, closest and any.
+    #[test]
+    fn spill_free_traversal_matches_the_spilling_one() {
+        let mesh = bumpy_sphere(4, 0.08);
+        let mut accel = Accel::build(&mesh);
+        assert!(accel.spill_free, "a 5 k-triangle sphere is shallow");
+        let depth = super::wide::depth(&accel.nodes);
+        assert!(
+            (3..=MAX_DEPTH_WITHOUT_SPILL).contains(&depth),
+            "depth {depth}"
+        );
+        let mut rng = lumis_sampling::rng::Pcg32::new(9, 0);
+        let rays: Vec<Ray> = (0..4000)
+            .map(|_| {
+                let o = 2.5 * (Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5);
+                let d = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5;
+                Ray::new(o, d.normalize_or(Vec3::Z))
+            })
+            .collect();
+        let trace = |a: &Accel| -> Vec<(Option<(u32, u32)>, bool)> {
+            rays.iter()
+                .map(|r| {
+                    (
+                        a.intersect(r).map(|h| (h.prim, h.t.to_bits())),
+                        a.occluded(r),
+                    )
+                })
+                .collect()
+        };
+        let free = trace(&accel);
+        accel.spill_free = false;
+        let spilling = trace(&accel);
+        assert_eq!(free, spilling);
+        assert!(free.iter().filter(|h| h.0.is_some()).count() > 1000);
+    }
 
     /// Past its on-stack capacity the traversal stack spills to the heap and
     /// still pops last in, first out; `pop_nearer` skips entries whose
     /// distance (upper half) is beyond its bound.
     #[test]
     fn stack_spills_and_pops_in_order() {
-        let mut stack = Stack::new();
+        let mut stack = Stack::<true>::new();
         let n = STACK as u64 + 40;
         for i in 0..n {
             stack.push(((i as f32).to_bits() as u64) << 32 | i);

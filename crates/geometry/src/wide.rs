@@ -194,13 +194,35 @@ pub(crate) fn from_cwbvh(bvh: &CwBvh) -> (Vec<Node8>, Vec<u32>) {
     (out, order)
 }
 
+/// Levels of the tree of `nodes` (node 0 the root; 1 for a root alone, 0
+/// for no nodes): the bound on the traversal stack is 7 entries per level.
+pub(crate) fn depth(nodes: &[Node8]) -> usize {
+    if nodes.is_empty() {
+        return 0;
+    }
+    let mut deepest = 0;
+    let mut todo = vec![(0usize, 1usize)];
+    while let Some((n, d)) = todo.pop() {
+        deepest = deepest.max(d);
+        let node = &nodes[n];
+        for i in 0..WIDTH {
+            if node.valid >> i & 1 != 0
+                && let Ok(child) = decode(node.child(i))
+            {
+                todo.push((child, d + 1));
+            }
+        }
+    }
+    deepest
+}
+
 /// The instruction set of the node test, chosen once per [`crate::Accel`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Isa {
     /// Eight plain lanes (SSE2 through the vectoriser on x86-64; any CPU).
     #[default]
     Portable,
-    /// AVX2 + FMA.
+    /// AVX2 + FMA (with BMI1/2, LZCNT and POPCNT).
     Avx2,
     /// The AVX2 code compiled with AVX-512F/VL enabled (EVEX encodings,
     /// mask registers).
@@ -222,7 +244,15 @@ impl Isa {
 
     #[cfg(target_arch = "x86_64")]
     fn best() -> Isa {
-        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+        // The AVX2 traversal is also compiled with the bit-manipulation
+        // sets every AVX2 CPU has (`popcnt` for the children's count).
+        if is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("fma")
+            && is_x86_feature_detected!("bmi1")
+            && is_x86_feature_detected!("bmi2")
+            && is_x86_feature_detected!("lzcnt")
+            && is_x86_feature_detected!("popcnt")
+        {
             if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl") {
                 Isa::Avx512
             } else {
