@@ -45,7 +45,7 @@ pub struct Entry {
     /// relMSE without the worst 0.1 % of pixels: what the checks compare.
     pub rel_mse_trimmed: f64,
     /// `rel_mse_trimmed` with the reference's own noise taken out
-    /// ([`crate::stats::rel_mse_trimmed_less_reference_noise`]): for the
+    /// ([`crate::stats::Errors::rel_mse_trimmed_net`]): for the
     /// report's ratios between variants, never compared with the baseline.
     #[serde(default)]
     pub rel_mse_trimmed_net: f64,

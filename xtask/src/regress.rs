@@ -162,7 +162,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
         let scene = engine::load_scene(path)?;
         let (w, h) = scale_to(mode.width, reference)?;
         let (ref_mean, ref_var) = reference.at(w as usize, h as usize)?;
-        let reference_rel_mse = stats::reference_rel_mse(&ref_mean, &ref_var);
+        let ref_noise = stats::ReferenceNoise::new(&ref_mean, &ref_var);
         let (bw, bh) = scale_to(mode.bias_width, reference)?;
         let (bias_ref_mean, bias_ref_var) = reference.at(bw as usize, bh as usize)?;
         // Per-sample variances of a block mean (per sample of each of the
@@ -207,7 +207,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                         ),
                     });
                 }
-                let err = stats::errors(&r.image, &ref_mean);
+                let err = stats::errors(&r.image, &ref_mean, Some(&ref_noise));
                 if budget == mode.strip_budget {
                     strip_imgs.push(r.image.clone());
                 }
@@ -220,9 +220,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                     seed: job.seed,
                     rel_mse: err.rel_mse,
                     rel_mse_trimmed: err.rel_mse_trimmed,
-                    rel_mse_trimmed_net: stats::rel_mse_trimmed_less_reference_noise(
-                        &r.image, &ref_mean, &ref_var,
-                    ),
+                    rel_mse_trimmed_net: err.rel_mse_trimmed_net,
                     mse: err.mse,
                     mae: err.mae,
                     spp: r.spp,
@@ -245,7 +243,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                             ..job
                         };
                         let rr = engine::render_one(&scene, j, Budget::RayBudget(budget))?;
-                        vals.push(stats::errors(&rr.image, &ref_mean).rel_mse_trimmed);
+                        vals.push(stats::errors(&rr.image, &ref_mean, None).rel_mse_trimmed);
                     }
                     let (lo, hi) = vals
                         .iter()
@@ -393,7 +391,7 @@ pub fn run(args: &RenderArgs) -> Result<bool> {
                 m.seconds,
                 &m.commit[..m.commit.len().min(10)]
             ),
-            reference_rel_mse,
+            reference_rel_mse: ref_noise.rel_mse,
             runs,
             strip,
         });

@@ -58,7 +58,7 @@ pub struct SceneRun {
     pub height: u32,
     pub reference: String,
     /// The reference's own noise in a render's relMSE against it
-    /// ([`crate::stats::reference_rel_mse`]), at this size.
+    /// ([`crate::stats::ReferenceNoise::rel_mse`]), at this size.
     pub reference_rel_mse: f64,
     pub runs: Vec<IntegratorRun>,
     /// Strip file name (in the report directory) and its budget.

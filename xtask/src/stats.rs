@@ -18,15 +18,26 @@ pub struct Errors {
     /// relMSE without the [`lumis_integrators::TRIM_FRACTION`] worst pixels:
     /// the checks' metric.
     pub rel_mse_trimmed: f64,
+    /// `rel_mse_trimmed` with the reference's own noise taken out pixel by
+    /// pixel ([`ReferenceNoise`]; each pixel's error less its share, then the
+    /// same trim): an estimate of the render's own trimmed relMSE, which may
+    /// come out negative for a render hardly noisier than the reference.
+    /// Equal to `rel_mse_trimmed` when no noise is given.
+    pub rel_mse_trimmed_net: f64,
     pub mae: f64,
 }
 
-/// MSE, relMSE and mean absolute error of `img` against `reference`.
-pub fn errors(img: &Img, reference: &Img) -> Errors {
+/// MSE, relMSE and mean absolute error of `img` against `reference`, and
+/// the trimmed relMSE less the reference's `noise` where it is given.
+pub fn errors(img: &Img, reference: &Img, noise: Option<&ReferenceNoise>) -> Errors {
     assert_eq!((img.width, img.height), (reference.width, reference.height));
+    if let Some(noise) = noise {
+        assert_eq!(noise.per_pixel.len(), img.pixels.len());
+    }
     let (mut se, mut rse, mut ae) = (0.0f64, 0.0f64, 0.0f64);
     let mut per_pixel = Vec::with_capacity(img.pixels.len());
-    for (a, r) in img.pixels.iter().zip(&reference.pixels) {
+    let mut per_pixel_net = Vec::with_capacity(noise.map_or(0, |_| img.pixels.len()));
+    for (i, (a, r)) in img.pixels.iter().zip(&reference.pixels).enumerate() {
         let before = rse;
         for c in 0..3 {
             let (x, r) = (a[c] as f64, r[c] as f64);
@@ -37,77 +48,65 @@ pub fn errors(img: &Img, reference: &Img) -> Errors {
             ae += d.abs();
         }
         per_pixel.push(rse - before);
+        if let Some(noise) = noise {
+            per_pixel_net.push(rse - before - noise.per_pixel[i]);
+        }
     }
     let n = (img.pixels.len() * 3).max(1) as f64;
     let trimmed = lumis_integrators::trimmed_mean(&mut per_pixel, 3);
+    let trimmed_net = if noise.is_some() {
+        lumis_integrators::trimmed_mean(&mut per_pixel_net, 3)
+    } else {
+        trimmed
+    };
     Errors {
         mse: se / n,
         rel_mse: rse / n,
         rel_mse_trimmed: trimmed,
+        rel_mse_trimmed_net: trimmed_net,
         mae: ae / n,
     }
 }
 
-/// The reference's own share of a render's relMSE against it, per pixel:
-/// `Σ_c var(ref) / (ref² + REL_EPS)` over the channels, `var` the variance
-/// of the reference's mean (`var_of_mean`).
+/// The reference's own share of a render's relMSE against it.
 ///
 /// A render `a` and the reference `r` are independent unbiased estimates of
 /// one image, so E[(a − r)²] = var(a) + var(r): [`errors`] overstates a
-/// render's own relMSE by this amount. A ratio of two renders' relMSE is
-/// pulled towards 1 by it, the more so the better the renders (Sobol at 64
-/// spp is within a factor of a few of a 4096-spp independent reference).
-fn reference_noise_per_pixel(reference: &Img, var_of_mean: &Img) -> Vec<f64> {
-    assert_eq!(
-        (reference.width, reference.height),
-        (var_of_mean.width, var_of_mean.height)
-    );
-    reference
-        .pixels
-        .iter()
-        .zip(&var_of_mean.pixels)
-        .map(|(r, v)| {
-            (0..3)
-                .map(|c| (r[c] as f64, v[c] as f64))
-                .filter(|(r, v)| r.is_finite() && v.is_finite())
-                .map(|(r, v)| v / (r * r + REL_EPS))
-                .sum()
-        })
-        .collect()
+/// render's own relMSE by the reference's share. A ratio of two renders'
+/// relMSE is pulled towards 1 by it, the more so the better the renders
+/// (Sobol at 64 spp is within a factor of a few of a 4096-spp independent
+/// reference). Computed once per reference and size, used for every render.
+pub struct ReferenceNoise {
+    /// Per pixel, `Σ_c var(ref) / (ref² + REL_EPS)` over the channels.
+    per_pixel: Vec<f64>,
+    /// Their mean per channel: what the reference adds to the (untrimmed)
+    /// relMSE in expectation.
+    pub rel_mse: f64,
 }
 
-/// The mean of [`reference_noise_per_pixel`] per channel: what the
-/// reference adds to [`errors`]'s (untrimmed) relMSE in expectation.
-pub fn reference_rel_mse(reference: &Img, var_of_mean: &Img) -> f64 {
-    let n = reference_noise_per_pixel(reference, var_of_mean);
-    n.iter().sum::<f64>() / (n.len() * 3).max(1) as f64
-}
-
-/// [`errors`]'s trimmed relMSE with the reference's noise taken out pixel
-/// by pixel (each pixel's relative squared error less its
-/// [`reference_noise_per_pixel`], then the worst 0.1 % dropped): an estimate
-/// of the render's own trimmed relMSE, which may come out negative for a
-/// render hardly noisier than the reference.
-pub fn rel_mse_trimmed_less_reference_noise(img: &Img, reference: &Img, var_of_mean: &Img) -> f64 {
-    assert_eq!((img.width, img.height), (reference.width, reference.height));
-    let noise = reference_noise_per_pixel(reference, var_of_mean);
-    let mut per_pixel: Vec<f64> = img
-        .pixels
-        .iter()
-        .zip(&reference.pixels)
-        .zip(&noise)
-        .map(|((a, r), n)| {
-            let e: f64 = (0..3)
-                .map(|c| {
-                    let (x, r) = (a[c] as f64, r[c] as f64);
-                    let d = if x.is_finite() { x - r } else { 1e10 };
-                    d * d / (r * r + REL_EPS)
-                })
-                .sum();
-            e - n
-        })
-        .collect();
-    lumis_integrators::trimmed_mean(&mut per_pixel, 3)
+impl ReferenceNoise {
+    /// The noise of `reference`, whose mean has per-pixel variance
+    /// `var_of_mean`.
+    pub fn new(reference: &Img, var_of_mean: &Img) -> ReferenceNoise {
+        assert_eq!(
+            (reference.width, reference.height),
+            (var_of_mean.width, var_of_mean.height)
+        );
+        let per_pixel: Vec<f64> = reference
+            .pixels
+            .iter()
+            .zip(&var_of_mean.pixels)
+            .map(|(r, v)| {
+                (0..3)
+                    .map(|c| (r[c] as f64, v[c] as f64))
+                    .filter(|(r, v)| r.is_finite() && v.is_finite())
+                    .map(|(r, v)| v / (r * r + REL_EPS))
+                    .sum()
+            })
+            .collect();
+        let rel_mse = per_pixel.iter().sum::<f64>() / (per_pixel.len() * 3).max(1) as f64;
+        ReferenceNoise { per_pixel, rel_mse }
+    }
 }
 
 /// The per-test level that keeps the family-wise error rate at `alpha` over
@@ -378,7 +377,7 @@ mod tests {
     }
 
     /// Two renders' relMSE against a noisy reference, less the reference's
-    /// own (`reference_rel_mse`), give the ratio of their true relMSE: here
+    /// own (`ReferenceNoise`), give the ratio of their true relMSE: here
     /// 1/4, where the raw ratio is 1/2 (the reference's noise is half the
     /// second render's). Fixed seed; 3 × 65 536 samples put the estimate
     /// within about 1 % of 1/4.
@@ -410,10 +409,11 @@ mod tests {
         for p in &mut var.pixels {
             *p = Vec3::splat(var_ref as f32);
         }
-        let n = reference_rel_mse(&reference, &var);
+        let noise = ReferenceNoise::new(&reference, &var);
+        let n = noise.rel_mse;
         let (ea, eb) = (
-            errors(&a, &reference).rel_mse,
-            errors(&b, &reference).rel_mse,
+            errors(&a, &reference, None).rel_mse,
+            errors(&b, &reference, None).rel_mse,
         );
         let raw = ea / eb;
         let net = (ea - n) / (eb - n);
@@ -425,8 +425,8 @@ mod tests {
         // The trimmed form, pixel by pixel, agrees (Gaussian noise: the
         // trimmed 0.1 % hardly matter).
         let (ta, tb) = (
-            rel_mse_trimmed_less_reference_noise(&a, &reference, &var),
-            rel_mse_trimmed_less_reference_noise(&b, &reference, &var),
+            errors(&a, &reference, Some(&noise)).rel_mse_trimmed_net,
+            errors(&b, &reference, Some(&noise)).rel_mse_trimmed_net,
         );
         assert!((ta / tb - 0.25).abs() < 0.01, "trimmed ratio {}", ta / tb);
     }
@@ -577,16 +577,16 @@ mod tests {
     fn errors_of_known_images() {
         let r = Img::from_fn(2, 1, |_, _| Vec3::ONE);
         let a = Img::from_fn(2, 1, |x, _| Vec3::splat(1.0 + x as f32));
-        let e = errors(&a, &r);
+        let e = errors(&a, &r, None);
         assert!((e.mse - 0.5).abs() < 1e-12);
         assert!((e.mae - 0.5).abs() < 1e-12);
         assert!((e.rel_mse - 0.5 / 1.01).abs() < 1e-12);
         let nan = Img::from_fn(2, 1, |_, _| Vec3::NAN);
-        assert!(errors(&nan, &r).mse > 1e19);
+        assert!(errors(&nan, &r, None).mse > 1e19);
         // Trimming drops the worst 0.1 %: one firefly in 2000 pixels.
         let r = Img::from_fn(2000, 1, |_, _| Vec3::ONE);
         let a = Img::from_fn(2000, 1, |x, _| Vec3::splat(if x == 7 { 1e3 } else { 1.1 }));
-        let e = errors(&a, &r);
+        let e = errors(&a, &r, None);
         assert!(e.rel_mse > 100.0);
         assert!((e.rel_mse_trimmed - 0.01 / 1.01).abs() < 1e-6, "{e:?}");
     }

@@ -21,9 +21,9 @@ fn label(v: Variant) -> &'static str {
 /// claim table; empty when a scene has no such pair.
 ///
 /// At equal rays: the ratio of trimmed relMSE at the same ray budget, and
-/// the ratio of (untrimmed) relMSE with the reference's own noise taken out
-/// of both ([`crate::stats::reference_rel_mse`]; "—" where a render is not
-/// clearly above that noise). At equal time: the ratio of relMSE × seconds
+/// the same ratio with the reference's own noise taken out of both
+/// ([`crate::stats::ReferenceNoise`]; "—" where a render is not clearly
+/// above that noise). At equal time: the ratio of relMSE × seconds
 /// (the cost; relMSE ∝ 1/time for an unbiased estimator, so this is the
 /// relMSE ratio the two would reach in the same time).
 pub fn comparison_md(s: &SceneRun) -> String {
