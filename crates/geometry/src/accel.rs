@@ -104,54 +104,69 @@ struct PreparedRay {
 impl PreparedRay {
     #[inline(always)]
     fn new(ray: &Ray, scene_slack: Vec3A) -> Option<Self> {
-        if !ray.is_valid() {
-            return None;
-        }
+        let o = Vec3A::from(ray.origin);
         // `+ 0.0` turns −0 into +0 so the octant and the reciprocal's sign agree.
         let dir = Vec3A::from(ray.dir) + Vec3A::ZERO;
+        // `Ray::is_valid`, in vector compares.
+        if !(o.is_finite() && dir.is_finite() && dir != Vec3A::ZERO && ray.t_max > 0.0) {
+            return None;
+        }
         let a = dir.abs();
-        let kz = if a.x >= a.y && a.x >= a.z {
-            0
+        // The axes (kx, ky, kz) and the direction and origin in that order,
+        // by a lane shuffle rather than three indexed reads each.
+        let (axes, d_k, o_k) = if a.x >= a.y && a.x >= a.z {
+            ([1, 2, 0], dir.yzx(), o.yzx())
         } else if a.y >= a.z {
-            1
+            ([2, 0, 1], dir.zxy(), o.zxy())
         } else {
-            2
+            ([0, 1, 2], dir, o)
         };
-        let kx = (kz + 1) % 3;
-        let ky = (kx + 1) % 3;
         let clamped = Vec3A::select(a.cmplt(Vec3A::splat(1e-18)), Vec3A::splat(1e-18), a);
         let inv_dir = Vec3A::ONE / clamped.copysign(dir);
-        let o = Vec3A::from(ray.origin);
-        let dz = dir[kz];
+        // (d_kx/d_kz, d_ky/d_kz, 1/d_kz) in one vector division: each lane is
+        // the same correctly rounded quotient as a scalar division.
+        let shear = Vec3A::new(d_k.x, d_k.y, 1.0) / Vec3A::splat(d_k.z);
         let slack = NODE_SLACK * inv_dir.abs() * (scene_slack + o.abs());
-        let neg = [inv_dir.x < 0.0, inv_dir.y < 0.0, inv_dir.z < 0.0];
+        // Bit a set: the ray goes down axis a (the reciprocal is never 0 or NaN).
+        let (near, far) = NEAR_FAR_ROWS[inv_dir.is_negative_bitmask() as usize];
         Some(Self {
             node: NodeRay {
                 inv_dir: inv_dir.extend(0.0).to_array(),
                 origin: o.extend(0.0).to_array(),
                 slack: slack.extend(0.0).to_array(),
-                near: [
-                    neg[0] as usize * 3,
-                    1 + neg[1] as usize * 3,
-                    2 + neg[2] as usize * 3,
-                ],
-                far: [
-                    (!neg[0]) as usize * 3,
-                    1 + (!neg[1]) as usize * 3,
-                    2 + (!neg[2]) as usize * 3,
-                ],
+                near,
+                far,
             },
             t_max: ray.t_max,
-            axes: [kx, ky, kz],
-            o_kx: Vec3A::splat(o[kx]),
-            o_ky: Vec3A::splat(o[ky]),
-            o_kz: Vec3A::splat(o[kz]),
-            sx: Vec3A::splat(dir[kx] / dz),
-            sy: Vec3A::splat(dir[ky] / dz),
-            sz: Vec3A::splat(1.0 / dz),
+            axes,
+            o_kx: Vec3A::splat(o_k.x),
+            o_ky: Vec3A::splat(o_k.y),
+            o_kz: Vec3A::splat(o_k.z),
+            sx: Vec3A::splat(shear.x),
+            sy: Vec3A::splat(shear.y),
+            sz: Vec3A::splat(shear.z),
         })
     }
 }
+
+/// Per octant of the direction (bit a: negative along axis a), the rows of
+/// `Node8::q` holding each axis's near and far planes: the minimum (row a)
+/// is near for a positive direction, the maximum (row 3 + a) for a negative.
+const NEAR_FAR_ROWS: [([usize; 3], [usize; 3]); 8] = {
+    let mut t = [([0; 3], [0; 3]); 8];
+    let mut octant = 0;
+    while octant < 8 {
+        let mut a = 0;
+        while a < 3 {
+            let neg = (octant >> a) & 1;
+            t[octant].0[a] = a + 3 * neg;
+            t[octant].1[a] = a + 3 * (1 - neg);
+            a += 1;
+        }
+        octant += 1;
+    }
+    t
+};
 
 /// Watertight ray/triangle intersection (Woop, Benthin, Wald 2013, "Watertight
 /// Ray/Triangle Intersection", JCGT 2(1)), with pbrt-v4's conservative
