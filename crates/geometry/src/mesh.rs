@@ -3,7 +3,7 @@
 use crate::accel::Hit;
 use crate::ray::Ray;
 use crate::spawn::gamma;
-use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec3A, Vec4};
 use std::fmt;
 
 /// The whole scene's triangles, flattened into one indexed mesh in world space.
@@ -186,19 +186,24 @@ pub struct SurfaceInteraction {
 /// γ(7) as in pbrt-v4's `Triangle::InteractionFromIntersection`).
 #[inline]
 fn barycentric_point(v: [Vec3; 3], b: Vec3) -> (Vec3, Vec3) {
-    let p = b.x * v[0] + b.y * v[1] + b.z * v[2];
-    let err = gamma(7) * ((b.x * v[0]).abs() + (b.y * v[1]).abs() + (b.z * v[2]).abs());
-    (p, err)
+    // In SIMD lanes (`Vec3A`): the same roundings as the scalar form.
+    let [v0, v1, v2] = v.map(Vec3A::from);
+    let (b0, b1, b2) = (Vec3A::splat(b.x), Vec3A::splat(b.y), Vec3A::splat(b.z));
+    let p = b0 * v0 + b1 * v1 + b2 * v2;
+    let err = gamma(7) * ((b0 * v0).abs() + (b1 * v1).abs() + (b2 * v2).abs());
+    (p.into(), err.into())
 }
 
 /// Unit normal of the winding; `+Z` for a degenerate (zero-area) triangle so the
 /// result is always a finite unit vector.
 #[inline]
 pub(crate) fn geometric_normal(v: [Vec3; 3]) -> Vec3 {
-    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    // In SIMD lanes (`Vec3A`): the same roundings as the scalar form.
+    let [v0, v1, v2] = v.map(Vec3A::from);
+    let n = (v1 - v0).cross(v2 - v0);
     let len = n.length();
     if len > 0.0 && len.is_finite() {
-        n / len
+        (n / len).into()
     } else {
         // Retry in f64 for triangles so small that the f32 cross product underflows.
         let a = (v[1] - v[0]).as_dvec3();
@@ -574,10 +579,12 @@ impl TriangleMesh {
             (Some(&n0), Some(&n1), Some(&n2))
                 if n0 != Vec3::ZERO && n1 != Vec3::ZERO && n2 != Vec3::ZERO =>
             {
-                let n = b.x * n0 + b.y * n1 + b.z * n2;
+                let n = Vec3A::splat(b.x) * Vec3A::from(n0)
+                    + Vec3A::splat(b.y) * Vec3A::from(n1)
+                    + Vec3A::splat(b.z) * Vec3A::from(n2);
                 let n = n.normalize_or_zero();
-                if n.is_finite() && n != Vec3::ZERO {
-                    n
+                if n.is_finite() && n != Vec3A::ZERO {
+                    n.into()
                 } else {
                     ng
                 }
