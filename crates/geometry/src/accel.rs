@@ -152,15 +152,15 @@ impl PreparedRay {
 /// Per octant of the direction (bit a: negative along axis a), the rows of
 /// `Node8::q` holding each axis's near and far planes: the minimum (row a)
 /// is near for a positive direction, the maximum (row 3 + a) for a negative.
-const NEAR_FAR_ROWS: [([usize; 3], [usize; 3]); 8] = {
+const NEAR_FAR_ROWS: [([u8; 3], [u8; 3]); 8] = {
     let mut t = [([0; 3], [0; 3]); 8];
     let mut octant = 0;
     while octant < 8 {
         let mut a = 0;
         while a < 3 {
             let neg = (octant >> a) & 1;
-            t[octant].0[a] = a + 3 * neg;
-            t[octant].1[a] = a + 3 * (1 - neg);
+            t[octant].0[a] = (a + 3 * neg) as u8;
+            t[octant].1[a] = (a + 3 * (1 - neg)) as u8;
             a += 1;
         }
         octant += 1;

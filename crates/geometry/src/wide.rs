@@ -289,9 +289,10 @@ pub(crate) struct NodeRay {
     /// Per axis, the bound `S` on the rounding error of a slab distance (see
     /// `PreparedRay`): near distances are lowered by it, far ones raised.
     pub slack: [f32; 4],
-    /// Row of `Node8::q` holding the near / far plane of each axis.
-    pub near: [usize; 3],
-    pub far: [usize; 3],
+    /// Row of `Node8::q` holding the near / far plane of each axis (bytes:
+    /// the ray setup copies six bytes, not six words).
+    pub near: [u8; 3],
+    pub far: [u8; 3],
 }
 
 /// The node's per-axis transform of the ray: `t = q·scale + offset`.
@@ -319,8 +320,8 @@ pub(crate) fn test_portable(node: &Node8, r: &NodeRay, t_max: f32) -> (u32, [f32
     let mut tmin = [0.0f32; WIDTH];
     let mut tmax = [t_max; WIDTH];
     for a in 0..3 {
-        let near = &node.q[r.near[a]];
-        let far = &node.q[r.far[a]];
+        let near = &node.q[r.near[a] as usize];
+        let far = &node.q[r.far[a] as usize];
         let (lo, hi) = (offset[a] - r.slack[a], offset[a] + r.slack[a]);
         for i in 0..WIDTH {
             let tn = near[i] as f32 * scale[a] + lo;
@@ -407,8 +408,8 @@ pub(crate) unsafe fn test_avx2_vec(
         let mut tmax = _mm256_set1_ps(t_max);
         for a in 0..3 {
             let lane = _mm256_set1_epi32(a as i32);
-            let near = load_q(&node.q[r.near[a]]);
-            let far = load_q(&node.q[r.far[a]]);
+            let near = load_q(&node.q[r.near[a] as usize]);
+            let far = load_q(&node.q[r.far[a] as usize]);
             let s = _mm256_permutevar8x32_ps(scale, lane);
             let tn = _mm256_fmadd_ps(near, s, _mm256_permutevar8x32_ps(lo, lane));
             let tf = _mm256_fmadd_ps(far, s, _mm256_permutevar8x32_ps(hi, lane));
