@@ -236,10 +236,9 @@ pub(crate) fn radiance(
             break;
         }
 
-        // The vertex scatters: its BSDF group is computed (with the next
-        // vertex's light group) while its light sample is taken. A path that
-        // ends at an emitter or escapes computes no groups for a vertex it
-        // never reaches.
+        // The vertex scatters: its groups are computed (four at a time, so
+        // with the next vertex's) while its light sample is taken, if the
+        // camera's or an earlier vertex's computation did not bring them.
         sampler.precompute_next_groups();
 
         // --- Next event estimation: one light sample (segment + 1 ≤ D holds here).

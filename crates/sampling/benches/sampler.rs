@@ -6,7 +6,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use lumis_sampling::sampler::{
-    PixelSampler, SamplerKind, sobol_4d_first_set, sobol_4d_first_set_pair,
+    PixelSampler, SamplerKind, sobol_4d_first_set, sobol_4d_first_set_quad,
 };
 use std::hint::black_box;
 
@@ -25,12 +25,12 @@ fn groups(c: &mut Criterion) {
         }
     };
     group.bench_function("lumis_first_set", |b| b.iter(chain(sobol_4d_first_set)));
-    // Two groups a call (what the pixel sampler computes at once), per group.
-    group.bench_function("lumis_first_set_pair", |b| {
+    // Four groups a call (what the pixel sampler computes at once), per group.
+    group.bench_function("lumis_first_set_quad", |b| {
         b.iter(|| {
             let mut s = 1u32;
-            for i in 0..BATCH / 2 {
-                let [p, q] = sobol_4d_first_set_pair(black_box(i), [s, s ^ 0x5bd1_e995]);
+            for i in 0..BATCH / 4 {
+                let [p, _, _, q] = sobol_4d_first_set_quad(black_box(i), [s, s ^ 1, s ^ 2, s ^ 3]);
                 s = s.wrapping_add(p[0].to_bits() ^ q[3].to_bits());
             }
             s
@@ -50,12 +50,12 @@ fn groups(c: &mut Criterion) {
         })
     });
     // Throughput: seeds that do not wait on earlier results.
-    group.bench_function("lumis_first_set_pair_throughput", |b| {
+    group.bench_function("lumis_first_set_quad_throughput", |b| {
         b.iter(|| {
             let mut s = 0u32;
-            for i in 0..BATCH / 2 {
+            for i in 0..BATCH / 4 {
                 let seed = black_box(i).wrapping_mul(0x9e37_79b9);
-                let [p, q] = sobol_4d_first_set_pair(i, [seed, seed ^ 0x5bd1_e995]);
+                let [p, _, _, q] = sobol_4d_first_set_quad(i, [seed, seed ^ 1, seed ^ 2, seed ^ 3]);
                 s ^= p[0].to_bits() ^ p[1].to_bits() ^ q[2].to_bits() ^ q[3].to_bits();
             }
             s

@@ -132,64 +132,116 @@ pub fn sobol_4d_first_set(index: u32, seed: u32) -> [f32; 4] {
     })
 }
 
-/// [`sobol_4d_first_set`] of one index under two seeds (two groups of one
+/// [`sobol_4d_first_set`] of one index under four seeds (four groups of one
 /// sample), bit for bit.
 ///
-/// On x86-64 CPUs with AVX2 (detected at run time) both groups' eight lanes
-/// are hashed, scrambled and bit-reversed in one 8-lane vector: a third of
-/// the scalar form's instructions (24 scalar multiplies become 6 vector
-/// ones, and `reverse_bits`, a dozen instructions a lane without a
-/// bit-reverse instruction, becomes three byte shuffles for all eight).
-/// Elsewhere it is two calls of [`sobol_4d_first_set`].
-/// `sobol_4d_first_set_pair_is_two_first_sets` checks it against them.
+/// On x86-64 CPUs with AVX2 (detected at run time) the four index shuffles
+/// run in the four lanes of one vector and the sixteen output lanes in two
+/// (24 scalar multiplies a group become 6 vector ones for all four, and
+/// `reverse_bits`, a dozen instructions a lane without a bit-reverse
+/// instruction, three byte shuffles a vector). The pixel sampler's groups
+/// cost about 55 instructions each this way, against about 110 two at a
+/// time with scalar shuffles and seeds. Elsewhere it is four calls of
+/// [`sobol_4d_first_set`]. `sobol_4d_first_set_quad_is_four_first_sets`
+/// checks it against them.
 #[inline]
-pub fn sobol_4d_first_set_pair(index: u32, seeds: [u32; 2]) -> [[f32; 4]; 2] {
+pub fn sobol_4d_first_set_quad(index: u32, seeds: [u32; 4]) -> [[f32; 4]; 4] {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
-        return unsafe { sobol_4d_first_set_pair_avx2(index, seeds) };
+        return unsafe { sobol_4d_first_set_quad_avx2(index, seeds) };
     }
     seeds.map(|seed| sobol_4d_first_set(index, seed))
 }
 
-/// [`sobol_4d_first_set_pair`] in AVX2: the index shuffles stay scalar (one
-/// per group), the lanes' steps are `sobol_burley::parts`' `hash`,
-/// `owen_scramble_rev`, `reverse_bits` and `u32_to_f32_norm` on 8 lanes.
+/// [`sobol_4d_first_set_quad`] in AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn sobol_4d_first_set_pair_avx2(index: u32, seeds: [u32; 2]) -> [[f32; 4]; 2] {
+unsafe fn sobol_4d_first_set_quad_avx2(index: u32, seeds: [u32; 4]) -> [[f32; 4]; 4] {
+    use std::arch::x86_64::_mm_loadu_si128;
+    // SAFETY: `seeds` holds four u32.
+    let (f01, f23) =
+        sobol_quad_lanes_avx2(index, unsafe { _mm_loadu_si128(seeds.as_ptr().cast()) });
+    let mut out = [[0.0f32; 4]; 4];
+    // SAFETY: `out` holds 16 floats.
+    unsafe {
+        use std::arch::x86_64::_mm256_storeu_ps;
+        _mm256_storeu_ps(out.as_mut_ptr().cast(), f01);
+        _mm256_storeu_ps(out.as_mut_ptr().add(2).cast(), f23);
+    }
+    out
+}
+
+/// The four groups of [`sobol_4d_first_set_quad`] (its four seeds in the
+/// lanes of `s`) in two vectors: groups 0 and 1, then 2 and 3, four lanes
+/// each in dimension order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn sobol_quad_lanes_avx2(
+    index: u32,
+    s: std::arch::x86_64::__m128i,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
     use std::arch::x86_64::*;
     debug_assert!(index < (1 << 16));
     let t = sobol_bytes();
-    let index_rev = index.reverse_bits();
-    let point = |seed: u32| {
-        let rev = owen_scramble_rev(index_rev, hash(seed ^ 0x79c6_8e4a));
-        let hi = t.high[(rev >> 24) as usize];
-        let lo = t.low[((rev >> 16) & 0xff) as usize];
-        [hi[0] ^ lo[0], hi[1] ^ lo[1], hi[2] ^ lo[2], hi[3] ^ lo[3]]
+    let c = |x: u32| _mm_set1_epi32(x as i32);
+    let mul = |a: __m128i, k: u32| _mm_mullo_epi32(a, c(k));
+    let xor = _mm_xor_si128;
+    // SAFETY (loads, stores): `rev` holds what is written; each table row
+    // is 16 bytes.
+    // The four index shuffles: owen_scramble_rev(index_rev, hash(seed ^
+    // 0x79c68e4a)), lane by lane as in the scalar form.
+    let mut h = xor(s, c(0x79c6_8e4a ^ 0xe6fe_3beb));
+    h = xor(h, _mm_srli_epi32::<16>(h));
+    h = mul(h, 0x7feb_352d);
+    h = xor(h, _mm_srli_epi32::<15>(h));
+    h = mul(h, 0x846c_a68b);
+    h = xor(h, _mm_srli_epi32::<16>(h));
+    let index_rev = c(index.reverse_bits());
+    let mut n = xor(index_rev, mul(index_rev, 0x3d20_adea));
+    n = _mm_add_epi32(n, h);
+    n = _mm_mullo_epi32(n, _mm_or_si128(_mm_srli_epi32::<16>(h), c(1)));
+    n = xor(n, mul(n, 0x0552_6c56));
+    n = xor(n, mul(n, 0x53a2_2864));
+    let mut rev = [0u32; 4];
+    unsafe { _mm_storeu_si128(rev.as_mut_ptr().cast(), n) };
+    let point = |rev: u32| unsafe {
+        xor(
+            _mm_loadu_si128(t.high[(rev >> 24) as usize].as_ptr().cast()),
+            _mm_loadu_si128(t.low[((rev >> 16) & 0xff) as usize].as_ptr().cast()),
+        )
     };
-    let (p0, p1) = (point(seeds[0]), point(seeds[1]));
+    let p = rev.map(point);
+    // Lane seeds seed · 0x9c8f2d3b, each over its group's four lanes.
+    let sm = _mm256_castsi128_si256(mul(s, 0x9c8f_2d3b));
+    let spread =
+        |a: i32, b: i32| _mm256_permutevar8x32_epi32(sm, _mm256_setr_epi32(a, a, a, a, b, b, b, b));
+    (
+        scramble_lanes_avx2(_mm256_set_m128i(p[1], p[0]), spread(0, 1)),
+        scramble_lanes_avx2(_mm256_set_m128i(p[3], p[2]), spread(2, 3)),
+    )
+}
+
+/// The per-lane end of [`sobol_4d_first_set`] on eight lanes (two groups):
+/// Owen-scramble each unscrambled point `points` with hash(lane seed ^ the
+/// crate's lane constant), `seeds` holding seed · 0x9c8f2d3b per lane, then
+/// reverse the bits and map to [0, 1) (`sobol_burley::parts`' `hash`,
+/// `owen_scramble_rev`, `reverse_bits`, `u32_to_f32_norm`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn scramble_lanes_avx2(
+    points: std::arch::x86_64::__m256i,
+    seeds: std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
     let c = |x: u32| _mm256_set1_epi32(x as i32);
     let mul = |a: __m256i, k: u32| _mm256_mullo_epi32(a, c(k));
     let xor = |a: __m256i, b: __m256i| _mm256_xor_si256(a, b);
-    let points = _mm256_setr_epi32(
-        p0[0] as i32,
-        p0[1] as i32,
-        p0[2] as i32,
-        p0[3] as i32,
-        p1[0] as i32,
-        p1[1] as i32,
-        p1[2] as i32,
-        p1[3] as i32,
-    );
-    // Lane seeds: hash(seed · 0x9c8f2d3b ^ lane constant), as in the scalar form.
-    let (s0, s1) = (
-        seeds[0].wrapping_mul(0x9c8f_2d3b) as i32,
-        seeds[1].wrapping_mul(0x9c8f_2d3b) as i32,
-    );
     let lanes = [0x912f_69ba_u32, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8].map(|l| l as i32);
     let mut h = xor(
-        _mm256_setr_epi32(s0, s0, s0, s0, s1, s1, s1, s1),
+        seeds,
         _mm256_setr_epi32(
             lanes[0], lanes[1], lanes[2], lanes[3], lanes[0], lanes[1], lanes[2], lanes[3],
         ),
@@ -228,23 +280,15 @@ unsafe fn sobol_4d_first_set_pair_avx2(index: u32, seeds: [u32; 2]) -> [[f32; 4]
         _mm256_shuffle_epi8(rev_nibble_high, low),
         _mm256_shuffle_epi8(rev_nibble_low, high),
     );
-    let byte_order = both_halves(BYTES_REVERSED);
-    let reversed = _mm256_shuffle_epi8(bytes, byte_order);
+    let reversed = _mm256_shuffle_epi8(bytes, both_halves(BYTES_REVERSED));
     // u32_to_f32_norm
-    let f = _mm256_sub_ps(
+    _mm256_sub_ps(
         _mm256_castsi256_ps(_mm256_or_si256(
             _mm256_srli_epi32::<9>(reversed),
             c(0x3f80_0000),
         )),
         _mm256_set1_ps(1.0),
-    );
-    let mut out = [0.0f32; 8];
-    // SAFETY: `out` holds 8 floats.
-    unsafe { _mm256_storeu_ps(out.as_mut_ptr(), f) };
-    [
-        [out[0], out[1], out[2], out[3]],
-        [out[4], out[5], out[6], out[7]],
-    ]
+    )
 }
 
 /// Which numbers a [`PixelSampler`] hands out.
@@ -335,13 +379,11 @@ pub struct PixelSampler {
     dim: u32,
     /// Sobol: the current group's values in slot order (valid when dim % 4 != 0).
     group: [f32; 4],
-    /// Sobol: the values of groups `ahead_first` .. `ahead_first +
-    /// ahead_len` (two or three), computed before they are drawn, two at a
-    /// time (the first of three is the second of the pair before), group g
-    /// in slot g mod 4 (`NO_GROUP`: none).
+    /// Sobol: the values of groups `ahead_first` .. `ahead_first + 4` in
+    /// slot order, computed together before they are drawn, group g at
+    /// `g − ahead_first` (`NO_GROUP`: none).
     ahead: [[f32; 4]; 4],
     ahead_first: u32,
-    ahead_len: u32,
     /// Independent: the stream. Sobol: unused.
     rng: Pcg32,
 }
@@ -368,7 +410,6 @@ impl PixelSampler {
                 group: [0.0; 4],
                 ahead: [[0.0; 4]; 4],
                 ahead_first: NO_GROUP,
-                ahead_len: 0,
                 rng: Pcg32::for_sample(seed, pixel, sample_index),
             },
             SamplerKind::Sobol => {
@@ -386,7 +427,6 @@ impl PixelSampler {
                     group: [0.0; 4],
                     ahead: [[0.0; 4]; 4],
                     ahead_first: NO_GROUP,
-                    ahead_len: 0,
                     rng: Pcg32::default(),
                 }
             }
@@ -403,27 +443,19 @@ impl PixelSampler {
     /// are computed, for a caller about to do something long before it
     /// draws the second, such as a vertex's light sample: the groups'
     /// chains of dependent multiplies then run beside that work instead of
-    /// stalling the draw. A group already computed (the second of the pair
-    /// before: the camera's pair brings the first vertex's light group) is
-    /// kept, and the one after the two is computed with the second, so a
-    /// vertex costs one pair. The numbers drawn afterwards are the same
-    /// with or without this call. Independent: nothing to do.
+    /// stalling the draw. Groups come four at a time (the window `ahead`):
+    /// the camera's four bring the first vertex's two and the second
+    /// vertex's light group, and from then on one computation serves two
+    /// vertices. The numbers drawn afterwards are the same with or without
+    /// this call. Independent: nothing to do.
     #[inline]
     pub fn precompute_next_groups(&mut self) {
         if self.kind != SamplerKind::Sobol {
             return;
         }
         let g = self.dim.div_ceil(4);
-        match self.ahead_slot(g) {
-            Some(k) if k + 1 < self.ahead_len => {}
-            Some(_) => {
-                let [a, b] = self.pair(g + 1);
-                self.ahead[(g as usize + 1) % 4] = a;
-                self.ahead[(g as usize + 2) % 4] = b;
-                self.ahead_first = g;
-                self.ahead_len = 3;
-            }
-            None => self.compute_ahead(g),
+        if self.ahead_slot(g).is_none() || self.ahead_slot(g + 1).is_none() {
+            self.compute_ahead(g);
         }
     }
 
@@ -435,45 +467,122 @@ impl PixelSampler {
             return None;
         }
         let k = g.wrapping_sub(self.ahead_first);
-        (k < self.ahead_len).then_some(k)
+        (k < 4).then_some(k)
     }
 
     /// Sets `self.group` to Sobol group `g` (slot order), from `ahead` when
     /// it is there.
     ///
     /// A group is one long chain of dependent multiplies (about 23 ns), and
-    /// two independent chains run side by side in the time of one: so a
-    /// group not computed yet comes with the next one (a vertex's BSDF group
-    /// with the next vertex's light group, see `precompute_next_groups`).
-    /// What a path does not use (the light group after its last vertex, a
-    /// delta vertex's light group) costs instructions but no waiting.
+    /// four independent chains run side by side in little more than the
+    /// time of one: so a group not computed yet comes with the next three
+    /// (see `precompute_next_groups`). What a path does not use (groups past
+    /// its last vertex, a delta vertex's light group) costs instructions but
+    /// no waiting.
     #[inline(always)]
     fn fill_group(&mut self, g: u32) {
-        if self.ahead_slot(g).is_none() {
-            self.compute_ahead(g);
-        }
-        self.group = self.ahead[g as usize % 4];
+        let k = match self.ahead_slot(g) {
+            Some(k) => k,
+            None => {
+                self.compute_ahead(g);
+                0
+            }
+        };
+        self.group = self.ahead[k as usize];
     }
 
-    /// Computes groups `g` and `g + 1` into `ahead`.
+    /// Computes groups `g` .. `g + 4` into `ahead`.
     #[inline]
     fn compute_ahead(&mut self, g: u32) {
-        let [a, b] = self.pair(g);
-        self.ahead[g as usize % 4] = a;
-        self.ahead[(g as usize + 1) % 4] = b;
         self.ahead_first = g;
-        self.ahead_len = 2;
+        #[cfg(target_arch = "x86_64")]
+        if g + 3 < SOBOL_GROUPS && std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            unsafe { self.compute_ahead_avx2(g) };
+            return;
+        }
+        self.ahead = std::array::from_fn(|k| self.sobol_group(g + k as u32));
     }
 
-    /// Groups `g` and `g + 1`, computed together.
-    #[inline]
-    fn pair(&self, g: u32) -> [[f32; 4]; 2] {
-        if g + 1 < SOBOL_GROUPS {
-            let seeds = [g, g + 1].map(|g| (self.group_seed(g) >> 32) as u32);
-            let [a, b] = sobol_4d_first_set_pair(self.index, seeds);
-            [Self::in_slots(g, a), Self::in_slots(g + 1, b)]
-        } else {
-            [self.sobol_group(g), self.sobol_group(g + 1)]
+    /// [`PixelSampler::compute_ahead`]'s Sobol groups in AVX2: the four
+    /// scramble seeds (`group_seed`) in four 64-bit lanes, the four groups
+    /// of [`sobol_4d_first_set_quad`] put in slot order by one lane
+    /// permutation per pair of groups and stored straight into `ahead`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn compute_ahead_avx2(&mut self, g: u32) {
+        use std::arch::x86_64::*;
+        // `group_seed` of g .. g + 4 (SplitMix64's finaliser, `mix64`):
+        // AVX2 multiplies 32 × 32 → 64 bits, so a 64-bit product is
+        // lo·lo + ((hi·lo + lo·hi) << 32), exact modulo 2^64.
+        let mul64 = |a: __m256i, k: u64| {
+            let b = _mm256_set1_epi64x(k as i64);
+            let cross = _mm256_add_epi64(
+                _mm256_mul_epu32(_mm256_srli_epi64::<32>(a), b),
+                _mm256_mul_epu32(a, _mm256_srli_epi64::<32>(b)),
+            );
+            _mm256_add_epi64(_mm256_mul_epu32(a, b), _mm256_slli_epi64::<32>(cross))
+        };
+        const K: u64 = 0xa076_1d64_78bd_642f;
+        let steps = _mm256_setr_epi64x(
+            0,
+            K as i64,
+            K.wrapping_mul(2) as i64,
+            K.wrapping_mul(3) as i64,
+        );
+        let gk = _mm256_add_epi64(
+            _mm256_set1_epi64x(u64::from(g).wrapping_mul(K) as i64),
+            steps,
+        );
+        let mut z = _mm256_xor_si256(_mm256_set1_epi64x(self.key as i64), gk);
+        z = mul64(
+            _mm256_xor_si256(z, _mm256_srli_epi64::<30>(z)),
+            0xbf58_476d_1ce4_e5b9,
+        );
+        z = mul64(
+            _mm256_xor_si256(z, _mm256_srli_epi64::<27>(z)),
+            0x94d0_49bb_1331_11eb,
+        );
+        z = _mm256_xor_si256(z, _mm256_srli_epi64::<31>(z));
+        // The high halves, as `group_seed(g) >> 32` does.
+        let seeds = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+            z,
+            _mm256_setr_epi32(1, 3, 5, 7, 1, 3, 5, 7),
+        ));
+        // The slot orders of two consecutive groups (`in_slots`), as the
+        // in-lane indices of `_mm256_permutevar_ps`.
+        let order = |a: [usize; 4], b: [usize; 4]| {
+            _mm256_setr_epi32(
+                a[0] as i32,
+                a[1] as i32,
+                a[2] as i32,
+                a[3] as i32,
+                b[0] as i32,
+                b[1] as i32,
+                b[2] as i32,
+                b[3] as i32,
+            )
+        };
+        let (first, second) = match g {
+            0 => (
+                order(SLOTS_CAMERA, SLOTS_LIGHT),
+                order(SLOTS_BSDF, SLOTS_LIGHT),
+            ),
+            _ if g % 2 == 1 => (
+                order(SLOTS_LIGHT, SLOTS_BSDF),
+                order(SLOTS_LIGHT, SLOTS_BSDF),
+            ),
+            _ => (
+                order(SLOTS_BSDF, SLOTS_LIGHT),
+                order(SLOTS_BSDF, SLOTS_LIGHT),
+            ),
+        };
+        let (f01, f23) = sobol_quad_lanes_avx2(self.index, seeds);
+        // SAFETY: `ahead` holds 16 floats.
+        unsafe {
+            let out = self.ahead.as_mut_ptr().cast::<f32>();
+            _mm256_storeu_ps(out, _mm256_permutevar_ps(f01, first));
+            _mm256_storeu_ps(out.add(8), _mm256_permutevar_ps(f23, second));
         }
     }
 
@@ -578,6 +687,38 @@ impl PixelSampler {
                 }
             }
             SamplerKind::Sobol => self.dim = self.dim.next_multiple_of(4) + 4,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 window (vector seeds, four groups, lane permutations) holds
+    /// what the portable form computes group by group, bit for bit, for
+    /// every window start of the sequence and many samples.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_window_is_the_portable_groups() {
+        if !std::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        for (seed, pixel, sample) in [(0, 0, 0), (7, 12345, 3), (u64::MAX, 1 << 40, 70_000)] {
+            for step in 0..64u64 {
+                let mut s = PixelSampler::new(SamplerKind::Sobol, seed, pixel, sample + step * 977);
+                for g in 0..SOBOL_GROUPS - 3 {
+                    // SAFETY: the CPU has AVX2.
+                    unsafe { s.compute_ahead_avx2(g) };
+                    let want: [[f32; 4]; 4] = std::array::from_fn(|k| s.sobol_group(g + k as u32));
+                    assert_eq!(
+                        s.ahead.map(|q| q.map(f32::to_bits)),
+                        want.map(|q| q.map(f32::to_bits)),
+                        "seed {seed}, pixel {pixel}, sample {}, groups from {g}",
+                        sample + step * 977
+                    );
+                }
+            }
         }
     }
 }

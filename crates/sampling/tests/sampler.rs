@@ -351,26 +351,23 @@ fn sobol_4d_first_set_matches_the_crate() {
     }
 }
 
-/// The two-group form (AVX2 where the CPU has it) is two first sets bit for
-/// bit, for every index and pairs of seeds.
+/// The four-group form (AVX2 where the CPU has it) is four first sets bit
+/// for bit, for every index and several sets of seeds.
 #[test]
-fn sobol_4d_first_set_pair_is_two_first_sets() {
-    use lumis_sampling::sampler::{sobol_4d_first_set, sobol_4d_first_set_pair};
-    let seeds = [0u32, 1, 0x9e37_79b9, 0xffff_ffff, 0x1234_5678];
-    for (k, &a) in seeds.iter().enumerate() {
-        let b = seeds[(k + 1) % seeds.len()];
+fn sobol_4d_first_set_quad_is_four_first_sets() {
+    use lumis_sampling::sampler::{sobol_4d_first_set, sobol_4d_first_set_quad};
+    let seeds = [0u32, 1, 0x9e37_79b9, 0xffff_ffff, 0x1234_5678, 0x8000_0000];
+    for k in 0..seeds.len() {
+        let four = [0, 1, 2, 3].map(|j| seeds[(k + j) % seeds.len()]);
         for i in 0..(1u32 << 16) {
-            let [pa, pb] = sobol_4d_first_set_pair(i, [a, b]).map(|p| p.map(f32::to_bits));
-            assert_eq!(
-                pa,
-                sobol_4d_first_set(i, a).map(f32::to_bits),
-                "index {i}, seed {a:#x}"
-            );
-            assert_eq!(
-                pb,
-                sobol_4d_first_set(i, b).map(f32::to_bits),
-                "index {i}, seed {b:#x}"
-            );
+            let got = sobol_4d_first_set_quad(i, four).map(|p| p.map(f32::to_bits));
+            for (j, &seed) in four.iter().enumerate() {
+                assert_eq!(
+                    got[j],
+                    sobol_4d_first_set(i, seed).map(f32::to_bits),
+                    "index {i}, seed {seed:#x} in lane group {j}"
+                );
+            }
         }
     }
 }
