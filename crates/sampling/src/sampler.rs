@@ -563,19 +563,21 @@ impl PixelSampler {
                 b[3] as i32,
             )
         };
+        // Past the camera the kinds alternate, so groups g + 2, g + 3 are
+        // ordered as g, g + 1 are.
         let (first, second) = match g {
             0 => (
-                order(SLOTS_CAMERA, SLOTS_LIGHT),
-                order(SLOTS_BSDF, SLOTS_LIGHT),
+                order(Self::slots(0), Self::slots(1)),
+                order(Self::slots(2), Self::slots(3)),
             ),
-            _ if g % 2 == 1 => (
-                order(SLOTS_LIGHT, SLOTS_BSDF),
-                order(SLOTS_LIGHT, SLOTS_BSDF),
-            ),
-            _ => (
-                order(SLOTS_BSDF, SLOTS_LIGHT),
-                order(SLOTS_BSDF, SLOTS_LIGHT),
-            ),
+            _ if g % 2 == 1 => {
+                let o = order(Self::slots(1), Self::slots(2));
+                (o, o)
+            }
+            _ => {
+                let o = order(Self::slots(2), Self::slots(3));
+                (o, o)
+            }
         };
         let (f01, f23) = sobol_quad_lanes_avx2(self.index, seeds);
         // SAFETY: `ahead` holds 16 floats.
@@ -593,15 +595,21 @@ impl PixelSampler {
         mix64(self.key ^ u64::from(g).wrapping_mul(0xa076_1d64_78bd_642f))
     }
 
-    /// A Sobol point of group `g` in the group's slot order.
-    #[inline]
-    fn in_slots(g: u32, p: [f32; 4]) -> [f32; 4] {
-        let slots = match g {
+    /// The Sobol dimension each slot of group `g` reads (the layout: the
+    /// camera, then light and BSDF groups in turn).
+    #[inline(always)]
+    fn slots(g: u32) -> [usize; 4] {
+        match g {
             0 => SLOTS_CAMERA,
             _ if g % 2 == 1 => SLOTS_LIGHT,
             _ => SLOTS_BSDF,
-        };
-        slots.map(|d| p[d])
+        }
+    }
+
+    /// A Sobol point of group `g` in the group's slot order.
+    #[inline]
+    fn in_slots(g: u32, p: [f32; 4]) -> [f32; 4] {
+        Self::slots(g).map(|d| p[d])
     }
 
     /// Sobol group `g` in slot order. The crate's values are k·2^-23, exact
