@@ -104,13 +104,12 @@ struct PreparedRay {
 impl PreparedRay {
     #[inline(always)]
     fn new(ray: &Ray, scene_slack: Vec3A) -> Option<Self> {
+        if !ray.is_valid() {
+            return None;
+        }
         let o = Vec3A::from(ray.origin);
         // `+ 0.0` turns −0 into +0 so the octant and the reciprocal's sign agree.
         let dir = Vec3A::from(ray.dir) + Vec3A::ZERO;
-        // `Ray::is_valid`, in vector compares.
-        if !(o.is_finite() && dir.is_finite() && dir != Vec3A::ZERO && ray.t_max > 0.0) {
-            return None;
-        }
         let a = dir.abs();
         // The axes (kx, ky, kz) and the direction and origin in that order,
         // by a lane shuffle rather than three indexed reads each.

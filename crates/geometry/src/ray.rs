@@ -1,6 +1,6 @@
 //! Rays.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// A ray `o + t·d` for `t ∈ (0, t_max)`.
 ///
@@ -44,9 +44,9 @@ impl Ray {
     /// rays that are not valid.
     #[inline]
     pub fn is_valid(&self) -> bool {
-        self.origin.is_finite()
-            && self.dir.is_finite()
-            && self.dir != Vec3::ZERO
-            && self.t_max > 0.0
+        // In SIMD lanes (`Vec3A`): four vector compares, the traversal's
+        // first test of every ray.
+        let (o, d) = (Vec3A::from(self.origin), Vec3A::from(self.dir));
+        o.is_finite() && d.is_finite() && d != Vec3A::ZERO && self.t_max > 0.0
     }
 }
