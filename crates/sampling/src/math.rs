@@ -16,6 +16,8 @@
 //! assert!((asin(1.0) - std::f32::consts::FRAC_PI_2).abs() < 1e-7);
 //! ```
 
+use glam::Vec4;
+
 /// Arcsine of `x` in [−1, 1], within 2.1·10⁻⁷ relative (under 2 ulps) of
 /// the exact value (`asin_is_within_its_bound` checks it against `f64` on a
 /// dense grid and near the ends); odd, so `asin(−x) = −asin(x)` exactly.
@@ -47,6 +49,33 @@ pub fn asin(x: f32) -> f32 {
         r
     };
     // NaN for |x| > 1 (√ of a negative), as for libm; the sign of x.
+    y.copysign(x)
+}
+
+/// [`asin`] of four lanes, lane for lane the same bits: the same
+/// operations in the same order, the branch at 1/2 taken per lane by a
+/// select (both sides are computed; neither can trap).
+///
+/// ```
+/// use glam::Vec4;
+/// use lumis_sampling::math::{asin, asin4};
+/// let x = Vec4::new(0.0, 0.3, -0.7, 1.0);
+/// assert_eq!(asin4(x).to_array(), x.to_array().map(asin));
+/// ```
+#[inline]
+#[must_use]
+pub fn asin4(x: Vec4) -> Vec4 {
+    let a = x.abs();
+    let big = a.cmpgt(Vec4::splat(0.5));
+    let z_big = 0.5 * (1.0 - a);
+    let z = Vec4::select(big, z_big, a * a);
+    let s = Vec4::select(big, z_big.sqrt(), a);
+    let p = (((4.216_32e-2 * z + 2.418_131e-2) * z + 4.547_002_5e-2) * z + 7.495_300_5e-2) * z
+        + 1.666_675_2e-1;
+    let r = s + s * z * p;
+    const FRAC_PI_4_HI: f32 = std::f32::consts::FRAC_PI_4;
+    const FRAC_PI_4_LO: f32 = (std::f64::consts::FRAC_PI_4 - FRAC_PI_4_HI as f64) as f32;
+    let y = Vec4::select(big, 2.0 * ((FRAC_PI_4_HI - r) + FRAC_PI_4_LO), r);
     y.copysign(x)
 }
 
@@ -104,6 +133,31 @@ mod tests {
             worst.0,
             worst.1
         );
+    }
+
+    /// `asin4` is `asin` lane for lane, bit for bit: every 2^-20 step over
+    /// [−1, 1] (so both branches, the switch at 1/2 and both signs), in
+    /// every lane position, and the ends; NaN where `asin` gives NaN.
+    #[test]
+    fn asin4_is_asin_in_each_lane() {
+        let check = |x: [f32; 4]| {
+            let got = asin4(Vec4::from_array(x)).to_array();
+            for (g, &x) in got.iter().zip(&x) {
+                let want = asin(x);
+                assert!(
+                    g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
+                    "asin4 lane of {x}: {g} against {want}"
+                );
+            }
+        };
+        let n = 1i32 << 20;
+        for i in (-n..=n).step_by(4) {
+            let x = |j: i32| ((i + j).clamp(-n, n)) as f32 / n as f32;
+            check([x(0), x(1), x(2), x(3)]);
+            check([x(3), x(0), x(1), x(2)]);
+        }
+        check([0.5, f32::from_bits(0.5f32.to_bits() + 1), -1.0, -0.0]);
+        check([1.0 + f32::EPSILON, f32::NAN, -1.5, 1e-30]);
     }
 
     #[test]

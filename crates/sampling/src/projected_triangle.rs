@@ -31,7 +31,7 @@
 //!   and with probability (1 − q)^tries there is no sample (the caller
 //!   counts it as zero). [`cosine_in_triangle_pdf`] is that density.
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 use crate::spherical_triangle::angle_between;
 
@@ -51,9 +51,10 @@ use crate::spherical_triangle::angle_between;
 #[must_use]
 pub fn projected_solid_angle(v: [Vec3; 3], p: Vec3, n: Vec3) -> f32 {
     let d = v.map(|x| (x - p).normalize_or_zero());
+    // The fourth lane is spare.
+    let edges = lambert_edges4([d[0], d[1], d[2], d[0]], [d[1], d[2], d[0], d[1]], n);
     let mut sum = 0.0f32;
-    for i in 0..3 {
-        let (theta, n_dot_gamma) = lambert_edge(d[i], d[(i + 1) % 3], n);
+    for &(theta, n_dot_gamma) in &edges[..3] {
         sum += theta * n_dot_gamma;
     }
     (0.5 * sum.abs()).min(std::f32::consts::PI)
@@ -65,6 +66,43 @@ pub fn projected_solid_angle(v: [Vec3; 3], p: Vec3, n: Vec3) -> f32 {
 #[inline]
 fn lambert_edge(a: Vec3, b: Vec3, n: Vec3) -> (f32, f32) {
     (angle_between(a, b), n.dot(a.cross(b).normalize_or_zero()))
+}
+
+/// [`lambert_edge`] of the four edges `a[i]` → `b[i]`, lane for lane the
+/// same bits: each lane does the scalar form's operations in its order
+/// (`angle_between`'s branch and `normalize_or_zero`'s fallback become
+/// selects, `asin` is [`asin4`](crate::math::asin4)). A quad's four edges
+/// were four scalar chains of two square roots, a division and an arcsine
+/// each, 7 % of the render under a lamp larger than the scene.
+#[inline]
+fn lambert_edges4(a: [Vec3; 4], b: [Vec3; 4], n: Vec3) -> [(f32, f32); 4] {
+    let lanes = |v: [Vec3; 4], c: usize| Vec4::from_array(v.map(|x| x[c]));
+    let (ax, ay, az) = (lanes(a, 0), lanes(a, 1), lanes(a, 2));
+    let (bx, by, bz) = (lanes(b, 0), lanes(b, 1), lanes(b, 2));
+    let length = |x: Vec4, y: Vec4, z: Vec4| (x * x + y * y + z * z).sqrt();
+    // angle_between: π − 2·asin(|a + b|/2) past a right angle, else
+    // 2·asin(|b − a|/2).
+    let obtuse = (ax * bx + ay * by + az * bz).cmplt(Vec4::ZERO);
+    let half_chord = Vec4::select(
+        obtuse,
+        length(ax + bx, ay + by, az + bz) / 2.0,
+        length(bx - ax, by - ay, bz - az) / 2.0,
+    )
+    .min(Vec4::ONE);
+    let arcsine = crate::math::asin4(half_chord);
+    let theta = Vec4::select(
+        obtuse,
+        std::f32::consts::PI - 2.0 * arcsine,
+        2.0 * arcsine,
+    );
+    // n · (a × b).normalize_or_zero()
+    let (cx, cy, cz) = (ay * bz - by * az, az * bx - bz * ax, ax * by - bx * ay);
+    let rcp = 1.0 / length(cx, cy, cz);
+    let unit = rcp.is_finite_mask() & rcp.cmpgt(Vec4::ZERO);
+    let g = |c: Vec4| Vec4::select(unit, c * rcp, Vec4::ZERO);
+    let n_dot_gamma = n.x * g(cx) + n.y * g(cy) + n.z * g(cz);
+    let (theta, n_dot_gamma) = (theta.to_array(), n_dot_gamma.to_array());
+    std::array::from_fn(|i| (theta[i], n_dot_gamma[i]))
 }
 
 /// Whether every vertex of `v` is above the plane through `p` with normal
@@ -82,9 +120,16 @@ pub fn triangle_above_plane(v: [Vec3; 3], p: Vec3, n: Vec3, margin: f32) -> bool
 #[inline]
 #[must_use]
 pub fn points_above_plane(v: &[Vec3], p: Vec3, n: Vec3, margin: f32) -> bool {
-    v.iter().all(|&x| {
-        let d = x - p;
-        n.dot(d) > margin * d.length()
+    // Four points at a time in the lanes of `Vec4`s (a short chunk repeats
+    // its last point), each lane n·d > margin·|d| for d = x − p as the
+    // scalar form computes it.
+    v.chunks(4).all(|c| {
+        let d: [Vec3; 4] = std::array::from_fn(|i| c[i.min(c.len() - 1)] - p);
+        let lanes = |k: usize| Vec4::from_array(d.map(|x| x[k]));
+        let (x, y, z) = (lanes(0), lanes(1), lanes(2));
+        let n_dot_d = n.x * x + n.y * y + n.z * z;
+        let length = (x * x + y * y + z * z).sqrt();
+        n_dot_d.cmpgt(margin * length).all()
     })
 }
 
@@ -187,14 +232,13 @@ impl CosineSectors {
 
     /// [`CosineSectors::new`] of two triangles `va`, `vb` about the same
     /// normal `n`, bit for bit, sharing what they have in common: a vertex
-    /// of `vb` at the bits of one of `va` takes that vertex's direction, and
-    /// an edge of `vb` along one of `va` its Lambert term (θ, n·γ) — negated
-    /// n·γ when it runs the other way, which is exact: a·b, |a ± b| and
-    /// |a × b| do not change when a and b trade places, a × b only its sign.
-    /// A quad lamp's two triangles share a diagonal: 4 directions and 5
-    /// edges instead of 6 and 6, whose `asin`s and normalisations were the
-    /// larger part of building the light BVH's last decision under
-    /// huge-lamp's lamp.
+    /// of `vb` at the bits of one of `va` takes that vertex's direction (a
+    /// quad lamp's two triangles share a diagonal: 4 normalisations instead
+    /// of 6), and each triangle's three edges take one four-lane Lambert
+    /// computation. An edge of `vb` along one of `va` gets its Lambert term
+    /// (θ, n·γ) bit for bit, n·γ negated when it runs the other way: a·b,
+    /// |a ± b| and |a × b| do not change when a and b trade places, a × b
+    /// only its sign.
     #[inline]
     #[must_use]
     pub fn new_pair(
@@ -211,19 +255,14 @@ impl CosineSectors {
         let db: [Vec3; 3] = std::array::from_fn(|j| {
             same[j].map_or_else(|| (vb[j] - p).normalize_or_zero(), |i| da[i])
         });
-        let ea: [(f32, f32); 3] = std::array::from_fn(|i| lambert_edge(da[i], da[(i + 1) % 3], n));
-        let eb: [(f32, f32); 3] = std::array::from_fn(|j| {
-            if let (Some(s), Some(t)) = (same[j], same[(j + 1) % 3]) {
-                if t == (s + 1) % 3 {
-                    return ea[s];
-                }
-                if s == (t + 1) % 3 {
-                    let (theta, n_dot_gamma) = ea[t];
-                    return (theta, -n_dot_gamma);
-                }
-            }
-            lambert_edge(db[j], db[(j + 1) % 3], n)
-        });
+        // Each triangle's three edges in the lanes of one `lambert_edges4`
+        // (the fourth is spare). An edge of `vb` along one of `va` comes out
+        // with the same bits, or n·γ negated when it runs the other way.
+        let edges = |d: [Vec3; 3]| {
+            let e = lambert_edges4([d[0], d[1], d[2], d[0]], [d[1], d[2], d[0], d[1]], n);
+            [e[0], e[1], e[2]]
+        };
+        let (ea, eb) = (edges(da), edges(db));
         let pad = |e: [(f32, f32); 3]| [e[0], e[1], e[2], (0.0, 0.0), (0.0, 0.0)];
         let dirs = |d: [Vec3; 3]| [d[0], d[1], d[2], Vec3::ZERO, Vec3::ZERO];
         (
@@ -288,9 +327,19 @@ impl CosineSectors {
     /// directions, none below the plane ⟂ n).
     #[inline]
     fn of_polygon(d: [Vec3; MAX_EDGES], k: usize, n: Vec3) -> Option<CosineSectors> {
+        debug_assert!((3..=MAX_EDGES).contains(&k));
+        // The first four edges in one `lambert_edges4` (a triangle's fourth
+        // lane is spare), a clipped quad's fifth on its own.
+        let next = |i: usize| d[(i + 1) % k];
+        let four = lambert_edges4(
+            [d[0], d[1], d[2], d[3 % k]],
+            [next(0), next(1), next(2), next(3 % k)],
+            n,
+        );
         let mut edges = [(0.0, 0.0); MAX_EDGES];
-        for (i, e) in edges.iter_mut().enumerate().take(k) {
-            *e = lambert_edge(d[i], d[(i + 1) % k], n);
+        edges[..k.min(4)].copy_from_slice(&four[..k.min(4)]);
+        if k == MAX_EDGES {
+            edges[4] = lambert_edge(d[4], d[0], n);
         }
         Self::of_edges(d, k, edges)
     }
@@ -697,6 +746,73 @@ mod tests {
     /// triangles (both windings of the shared diagonal, and one triangle
     /// re-rotated), triangles sharing one vertex or none, and the same
     /// triangle twice, from random receivers above them.
+    /// `points_above_plane` in lanes agrees with its scalar definition for
+    /// 1 to 9 points (short and several chunks), on random points around
+    /// the plane, and for points on it (n·d = 0, never above at margin 0).
+    #[test]
+    fn points_above_plane_is_its_scalar_definition() {
+        let scalar = |v: &[Vec3], p: Vec3, n: Vec3, margin: f32| {
+            v.iter().all(|&x| {
+                let d = x - p;
+                n.dot(d) > margin * d.length()
+            })
+        };
+        let mut rng = crate::rng::Pcg32::new(5, 2);
+        let (mut above, mut below) = (0, 0);
+        for k in 1..=9 {
+            for _ in 0..5000 {
+                let n = (rng.next_3d() - Vec3::splat(0.5)).normalize_or_zero();
+                let p = rng.next_3d();
+                let v: Vec<Vec3> = (0..k)
+                    .map(|_| p + n * 0.6 + (rng.next_3d() - Vec3::splat(0.5)) * 1.6)
+                    .collect();
+                let margin = rng.next_f32() * 0.3;
+                let want = scalar(&v, p, n, margin);
+                assert_eq!(points_above_plane(&v, p, n, margin), want, "{v:?} {p} {n} {margin}");
+                if want { above += 1 } else { below += 1 }
+            }
+        }
+        assert!(above > 1000 && below > 1000, "{above} above, {below} below");
+        let on = [Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+        assert!(!points_above_plane(&on, Vec3::ZERO, Vec3::Z, 0.0));
+        assert!(points_above_plane(&on, -Vec3::Z, Vec3::Z, 0.0));
+    }
+
+    /// `lambert_edges4` is `lambert_edge` lane for lane, bit for bit, on
+    /// random unit directions (acute and obtuse pairs, both branches of the
+    /// arcsine) and on the degenerate ones the polygons produce: equal,
+    /// opposite and zero directions, where a × b has no direction.
+    #[test]
+    fn lambert_edges4_is_lambert_edge_in_each_lane() {
+        let mut rng = crate::rng::Pcg32::new(11, 4);
+        let mut unit = || (rng.next_3d() - Vec3::splat(0.5)).normalize_or_zero();
+        let same = |x: (f32, f32), y: (f32, f32)| {
+            x.0.to_bits() == y.0.to_bits() && x.1.to_bits() == y.1.to_bits()
+        };
+        let check = |a: [Vec3; 4], b: [Vec3; 4], n: Vec3| {
+            let got = lambert_edges4(a, b, n);
+            for i in 0..4 {
+                let want = lambert_edge(a[i], b[i], n);
+                assert!(
+                    same(got[i], want),
+                    "lane {i} of {a:?} -> {b:?}: {:?} against {want:?}",
+                    got[i]
+                );
+            }
+        };
+        for _ in 0..20_000 {
+            let a = [unit(), unit(), unit(), unit()];
+            let b = [unit(), unit(), unit(), unit()];
+            check(a, b, unit());
+            // Nearly parallel and nearly opposite pairs.
+            let near = |x: Vec3, e: Vec3| (x + e * 1e-3).normalize_or_zero();
+            let c = [near(a[0], b[0]), -near(a[1], b[1]), a[2], -a[3]];
+            check(a, c, unit());
+        }
+        let z = Vec3::ZERO;
+        check([z, Vec3::X, z, Vec3::Y], [Vec3::X, z, z, Vec3::Y], Vec3::Z);
+    }
+
     #[test]
     fn new_pair_is_new_of_each() {
         let mut rng = crate::rng::Pcg32::new(3, 9);
