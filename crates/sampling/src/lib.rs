@@ -15,7 +15,8 @@
 //! | [`triangle`] | uniform points on triangles (parallelogram method), density 1/area |
 //! | [`spherical_triangle`] | uniform spherical-triangle sampling (Arvo), bilinear cosine warp, inverses |
 //! | [`warp`] | square → disk / hemisphere / sphere warps with pdfs and inverses |
-//! | [`math`] | `f32` elementary functions for hot paths (arcsine), error-bounded |
+//! | [`lanes`] | [`Vec3x4`](lanes::Vec3x4): four `Vec3`s in SIMD lanes, each lane bit-identical to `Vec3`'s arithmetic |
+//! | [`math`] | `f32` elementary functions for hot paths (arcsine, also in four lanes), error-bounded |
 //! | [`measure`] | area ↔ solid-angle density conversions |
 //! | [`mis`] | balance and power heuristics for multiple importance sampling |
 //! | [`frame`] | [`Frame`]: orthonormal basis from a normal (Duff et al. 2017) |
@@ -39,6 +40,7 @@ pub mod alias;
 pub mod chi2;
 pub mod distribution2d;
 pub mod frame;
+pub mod lanes;
 pub mod math;
 pub mod measure;
 pub mod mis;

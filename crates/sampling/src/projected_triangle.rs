@@ -31,9 +31,10 @@
 //!   and with probability (1 − q)^tries there is no sample (the caller
 //!   counts it as zero). [`cosine_in_triangle_pdf`] is that density.
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{Vec2, Vec3};
 
-use crate::spherical_triangle::angle_between;
+use crate::lanes::Vec3x4;
+use crate::spherical_triangle::{angle_between, angle_between4};
 
 /// Projected solid angle Φ = ∫ cos θ dω of triangle `v` seen from `p` about
 /// the unit normal `n` (module docs), for a triangle wholly on the side `n`
@@ -71,37 +72,17 @@ fn lambert_edge(a: Vec3, b: Vec3, n: Vec3) -> (f32, f32) {
 /// [`lambert_edge`] of the four edges `a[i]` → `b[i]`, lane for lane the
 /// same bits: each lane does the scalar form's operations in its order
 /// (`angle_between`'s branch and `normalize_or_zero`'s fallback become
-/// selects, `asin` is [`asin4`](crate::math::asin4)). A quad's four edges
-/// were four scalar chains of two square roots, a division and an arcsine
-/// each, 7 % of the render under a lamp larger than the scene.
+/// selects, `asin` is [`asin4`](crate::math::asin4); see
+/// [`lanes`](crate::lanes)). A quad's four edges were four scalar chains
+/// of two square roots, a division and an arcsine each, 7 % of the render
+/// under a lamp larger than the scene.
 #[inline]
 fn lambert_edges4(a: [Vec3; 4], b: [Vec3; 4], n: Vec3) -> [(f32, f32); 4] {
-    let lanes = |v: [Vec3; 4], c: usize| Vec4::from_array(v.map(|x| x[c]));
-    let (ax, ay, az) = (lanes(a, 0), lanes(a, 1), lanes(a, 2));
-    let (bx, by, bz) = (lanes(b, 0), lanes(b, 1), lanes(b, 2));
-    let length = |x: Vec4, y: Vec4, z: Vec4| (x * x + y * y + z * z).sqrt();
-    // angle_between: π − 2·asin(|a + b|/2) past a right angle, else
-    // 2·asin(|b − a|/2).
-    let obtuse = (ax * bx + ay * by + az * bz).cmplt(Vec4::ZERO);
-    let half_chord = Vec4::select(
-        obtuse,
-        length(ax + bx, ay + by, az + bz) / 2.0,
-        length(bx - ax, by - ay, bz - az) / 2.0,
-    )
-    .min(Vec4::ONE);
-    let arcsine = crate::math::asin4(half_chord);
-    let theta = Vec4::select(
-        obtuse,
-        std::f32::consts::PI - 2.0 * arcsine,
-        2.0 * arcsine,
-    );
-    // n · (a × b).normalize_or_zero()
-    let (cx, cy, cz) = (ay * bz - by * az, az * bx - bz * ax, ax * by - bx * ay);
-    let rcp = 1.0 / length(cx, cy, cz);
-    let unit = rcp.is_finite_mask() & rcp.cmpgt(Vec4::ZERO);
-    let g = |c: Vec4| Vec4::select(unit, c * rcp, Vec4::ZERO);
-    let n_dot_gamma = n.x * g(cx) + n.y * g(cy) + n.z * g(cz);
-    let (theta, n_dot_gamma) = (theta.to_array(), n_dot_gamma.to_array());
+    let (a, b) = (Vec3x4::from_array(a), Vec3x4::from_array(b));
+    let theta = angle_between4(a, b).to_array();
+    let n_dot_gamma = Vec3x4::splat(n)
+        .dot(a.cross(b).normalize_or_zero())
+        .to_array();
     std::array::from_fn(|i| (theta[i], n_dot_gamma[i]))
 }
 
@@ -120,16 +101,11 @@ pub fn triangle_above_plane(v: [Vec3; 3], p: Vec3, n: Vec3, margin: f32) -> bool
 #[inline]
 #[must_use]
 pub fn points_above_plane(v: &[Vec3], p: Vec3, n: Vec3, margin: f32) -> bool {
-    // Four points at a time in the lanes of `Vec4`s (a short chunk repeats
-    // its last point), each lane n·d > margin·|d| for d = x − p as the
-    // scalar form computes it.
+    // Four points at a time in the lanes of a `Vec3x4` (a short chunk
+    // repeats its last point): n·d > margin·|d| for d = x − p.
     v.chunks(4).all(|c| {
-        let d: [Vec3; 4] = std::array::from_fn(|i| c[i.min(c.len() - 1)] - p);
-        let lanes = |k: usize| Vec4::from_array(d.map(|x| x[k]));
-        let (x, y, z) = (lanes(0), lanes(1), lanes(2));
-        let n_dot_d = n.x * x + n.y * y + n.z * z;
-        let length = (x * x + y * y + z * z).sqrt();
-        n_dot_d.cmpgt(margin * length).all()
+        let d = Vec3x4::from_array(std::array::from_fn(|i| c[i.min(c.len() - 1)] - p));
+        Vec3x4::splat(n).dot(d).cmpgt(margin * d.length()).all()
     })
 }
 
@@ -768,7 +744,11 @@ mod tests {
                     .collect();
                 let margin = rng.next_f32() * 0.3;
                 let want = scalar(&v, p, n, margin);
-                assert_eq!(points_above_plane(&v, p, n, margin), want, "{v:?} {p} {n} {margin}");
+                assert_eq!(
+                    points_above_plane(&v, p, n, margin),
+                    want,
+                    "{v:?} {p} {n} {margin}"
+                );
                 if want { above += 1 } else { below += 1 }
             }
         }

@@ -24,7 +24,9 @@
 //! assert!((angle_between(Vec3::X, -Vec3::X) - std::f32::consts::PI).abs() < 1e-6);
 //! ```
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4, Vec4Swizzles};
+
+use crate::lanes::Vec3x4;
 
 /// Largest f32 below 1.
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
@@ -35,9 +37,11 @@ const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 /// `$refine(v, p, b, u_x, c′)` may polish Arvo's vertex c′ on arc a–c
 /// (identity in f32, Newton's method in f64); `$asin` is the arcsine
 /// (`crate::math::asin` in f32, within 2.1·10⁻⁷ and inlined, where libm's
-/// call showed in profiles; `f64::asin` in f64).
+/// call showed in profiles; `f64::asin` in f64); `$dirs_angles(v, p)` is
+/// `directions_and_angles` or a form of it with the same results (in f32
+/// the lanes form, `directions_and_angles_lanes`).
 macro_rules! spherical_triangle_routines {
-    ($f:ident, $V2:ident, $V3:ident, $refine:path, $asin:path) => {
+    ($f:ident, $V2:ident, $V3:ident, $refine:path, $asin:path, $dirs_angles:path) => {
         /// Angle between two unit vectors, accurate for nearly (anti)parallel ones
         /// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2), or π − 2·asin(|a + b|/2)
         /// past a right angle), where acos(a·b) loses half its digits.
@@ -110,6 +114,25 @@ macro_rules! spherical_triangle_routines {
             Some(([a, b, c], n.map(|n| n.normalize())))
         }
 
+        /// The unit directions (a, b, c) of [`directions_and_normals`] and
+        /// the spherical triangle's angles at a, b, c (between the great
+        /// circles' planes), or `None` for a degenerate triangle. (In f32
+        /// the routines use its lanes form; this one is what the tests hold
+        /// that to.)
+        #[inline(always)]
+        #[allow(dead_code)]
+        fn directions_and_angles(v: [$V3; 3], p: $V3) -> Option<([$V3; 3], [$f; 3])> {
+            let (d, [n_ab, n_bc, n_ca]) = directions_and_normals(v, p)?;
+            Some((
+                d,
+                [
+                    angle_between(n_ab, -n_ca),
+                    angle_between(n_bc, -n_ab),
+                    angle_between(n_ca, -n_bc),
+                ],
+            ))
+        }
+
         /// Sample a direction uniformly over the solid angle triangle `v` subtends
         /// from `p` (Arvo 1995; pbrt-v4 `SampleSphericalTriangle`): `u.x` chooses the
         /// sub-triangle area A′ = u.x·Ω, `u.y` the point along the arc from vertex 1.
@@ -119,11 +142,7 @@ macro_rules! spherical_triangle_routines {
         /// [`triangle_solid_angle`] for a density that agrees with the inverse), or
         /// `None` for a degenerate triangle (collinear directions).
         pub fn sample_spherical_triangle(v: [$V3; 3], p: $V3, u: $V2) -> Option<($V3, $f)> {
-            let ([a, b, c], [n_ab, n_bc, n_ca]) = directions_and_normals(v, p)?;
-            // Angles at the vertices (between the great-circle planes).
-            let alpha = angle_between(n_ab, -n_ca);
-            let beta = angle_between(n_bc, -n_ab);
-            let gamma = angle_between(n_ca, -n_bc);
+            let ([a, b, c], [alpha, beta, gamma]) = $dirs_angles(v, p)?;
             // A′ + π, uniform between π and A + π (Arvo's Â, offset by π).
             let a_pi = alpha + beta + gamma;
             let ap_pi = core::$f::consts::PI + u.x * (a_pi - core::$f::consts::PI);
@@ -203,7 +222,56 @@ macro_rules! spherical_triangle_routines {
     };
 }
 
-spherical_triangle_routines!(f32, Vec2, Vec3, keep_arc_vertex, crate::math::asin);
+spherical_triangle_routines!(
+    f32,
+    Vec2,
+    Vec3,
+    keep_arc_vertex,
+    crate::math::asin,
+    directions_and_angles_lanes
+);
+
+/// `directions_and_angles` in f32, bit for bit, with the three directions,
+/// the three great-circle normals and the three angles each in the lanes
+/// of one [`Vec3x4`] (the fourth lane repeats the first).
+#[inline(always)]
+fn directions_and_angles_lanes(v: [Vec3; 3], p: Vec3) -> Option<([Vec3; 3], [f32; 3])> {
+    let d = Vec3x4::from_array([v[0] - p, v[1] - p, v[2] - p, v[0] - p]).normalize_or_zero();
+    // (a, b, c, a) rotated to (b, c, a, b).
+    let next = Vec3x4 {
+        x: d.x.yzxy(),
+        y: d.y.yzxy(),
+        z: d.z.yzxy(),
+    };
+    // a × b, b × c, c × a.
+    let n = d.cross(next);
+    if n.length_squared().cmpeq(Vec4::ZERO).any() {
+        return None;
+    }
+    let n = n.normalize();
+    // The angle at a is between n_ab and −n_ca, at b between n_bc and
+    // −n_ab, at c between n_ca and −n_bc: −n rotated to (n_ca, n_ab, n_bc).
+    let previous = Vec3x4 {
+        x: n.x.zxyz(),
+        y: n.y.zxyz(),
+        z: n.z.zxyz(),
+    };
+    let angles = angle_between4(n, -previous).to_array();
+    let [a, b, c, _] = d.to_array();
+    Some(([a, b, c], [angles[0], angles[1], angles[2]]))
+}
+
+/// [`angle_between`] of four pairs of unit vectors, lane for lane the same
+/// bits (its branch at a right angle becomes a select).
+#[inline]
+#[must_use]
+pub fn angle_between4(a: Vec3x4, b: Vec3x4) -> Vec4 {
+    let obtuse = a.dot(b).cmplt(Vec4::ZERO);
+    let half_chord =
+        Vec4::select(obtuse, (a + b).length() / 2.0, (b - a).length() / 2.0).min(Vec4::ONE);
+    let arcsine = crate::math::asin4(half_chord);
+    Vec4::select(obtuse, std::f32::consts::PI - 2.0 * arcsine, 2.0 * arcsine)
+}
 
 /// The f32 construction keeps Arvo's c′ as it is (the baseline's numbers).
 #[inline(always)]
@@ -239,7 +307,14 @@ fn keep_arc_vertex(_v: [Vec3; 3], _p: Vec3, _b: Vec3, _u_x: f32, cp: Vec3) -> Ve
 pub mod in_f64 {
     use glam::{DVec2, DVec3};
 
-    spherical_triangle_routines!(f64, DVec2, DVec3, refine_arc_vertex, f64::asin);
+    spherical_triangle_routines!(
+        f64,
+        DVec2,
+        DVec3,
+        refine_arc_vertex,
+        f64::asin,
+        directions_and_angles
+    );
 
     /// Newton's method on Arvo's vertex c′ (unit, on arc a–c): the point
     /// q(t) = v0 + t·(v2 − v0) of the triangle's edge whose sub-triangle
@@ -380,4 +455,51 @@ pub fn cosine_warp_weights(v: [Vec3; 3], p: Vec3, n: Vec3) -> [f32; 4] {
     let c = |q: Vec3| n.dot((q - p).normalize_or_zero()).abs().max(0.01);
     let w1 = c(v[1]);
     [w1, w1, c(v[0]), c(v[2])]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lanes form of `directions_and_angles` gives its bits: on random
+    /// triangles seen from random points (large and tiny, acute and obtuse
+    /// angles), on slivers seen from near their plane, and on degenerate
+    /// ones (two vertices in one direction), where both give `None`.
+    #[test]
+    fn directions_and_angles_lanes_is_the_scalar_form() {
+        let mut rng = crate::rng::Pcg32::new(21, 3);
+        let mut v3 = |s: f32| (rng.next_3d() - Vec3::splat(0.5)) * s;
+        let bits = |x: Option<([Vec3; 3], [f32; 3])>| {
+            x.map(|(d, a)| {
+                (
+                    d.map(|d| d.to_array().map(f32::to_bits)),
+                    a.map(f32::to_bits),
+                )
+            })
+        };
+        let (mut some, mut none) = (0, 0);
+        for i in 0..20_000 {
+            let s = [1.0, 10.0, 1e-3][i % 3];
+            let v = [v3(s), v3(s), v3(s)];
+            let p = match i % 4 {
+                0 => v3(4.0),
+                // Near the triangle's plane.
+                1 => (v[0] + v[1] + v[2]) / 3.0 + (v[1] - v[0]).cross(v[2] - v[0]) * 1e-4,
+                // In line with two vertices.
+                2 => v[0] + (v[0] - v[1]) * 2.0,
+                _ => v3(0.1),
+            };
+            let want = directions_and_angles(v, p);
+            assert_eq!(
+                bits(directions_and_angles_lanes(v, p)),
+                bits(want),
+                "{v:?} from {p}"
+            );
+            if want.is_some() { some += 1 } else { none += 1 }
+        }
+        assert!(
+            some > 10_000 && none > 100,
+            "{some} triangles, {none} degenerate"
+        );
+    }
 }
