@@ -37,11 +37,21 @@ const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 /// `$refine(v, p, b, u_x, c′)` may polish Arvo's vertex c′ on arc a–c
 /// (identity in f32, Newton's method in f64); `$asin` is the arcsine
 /// (`crate::math::asin` in f32, within 2.1·10⁻⁷ and inlined, where libm's
-/// call showed in profiles; `f64::asin` in f64); `$dirs_angles(v, p)` is
-/// `directions_and_angles` or a form of it with the same results (in f32
-/// the lanes form, `directions_and_angles_lanes`).
+/// call showed in profiles; `f64::asin` in f64); `$unit_dirs`,
+/// `$dirs_checked` and `$dirs_angles` are `unit_directions`,
+/// `directions_checked` and `directions_and_angles` or forms of them with
+/// the same results (in f32 the lanes forms, `*_lanes`).
 macro_rules! spherical_triangle_routines {
-    ($f:ident, $V2:ident, $V3:ident, $refine:path, $asin:path, $dirs_angles:path) => {
+    (
+        $f:ident,
+        $V2:ident,
+        $V3:ident,
+        $refine:path,
+        $asin:path,
+        $unit_dirs:path,
+        $dirs_checked:path,
+        $dirs_angles:path
+    ) => {
         /// Angle between two unit vectors, accurate for nearly (anti)parallel ones
         /// (pbrt-v4 `AngleBetween`: 2·asin(|a − b|/2), or π − 2·asin(|a + b|/2)
         /// past a right angle), where acos(a·b) loses half its digits.
@@ -92,21 +102,26 @@ macro_rules! spherical_triangle_routines {
         /// Solid angle (sr) that triangle `v` subtends from point `p`.
         #[inline]
         pub fn triangle_solid_angle(v: [$V3; 3], p: $V3) -> $f {
-            spherical_triangle_area(
-                (v[0] - p).normalize_or_zero(),
-                (v[1] - p).normalize_or_zero(),
-                (v[2] - p).normalize_or_zero(),
-            )
+            let [a, b, c] = $unit_dirs(v, p);
+            spherical_triangle_area(a, b, c)
+        }
+
+        /// The unit directions from `p` to the vertices of `v` (zero for a
+        /// vertex at `p`). (In f32 the routines use its lanes form; this one
+        /// is what the tests hold that to. Likewise for the next two.)
+        #[inline(always)]
+        #[allow(dead_code)]
+        fn unit_directions(v: [$V3; 3], p: $V3) -> [$V3; 3] {
+            v.map(|x| (x - p).normalize_or_zero())
         }
 
         /// The unit directions (a, b, c) from `p` to the vertices of `v` and
         /// the unit normals of the great circles a–b, b–c, c–a, or `None` when
         /// two directions are parallel (a degenerate spherical triangle).
         #[inline(always)]
+        #[allow(dead_code)]
         fn directions_and_normals(v: [$V3; 3], p: $V3) -> Option<([$V3; 3], [$V3; 3])> {
-            let a = (v[0] - p).normalize_or_zero();
-            let b = (v[1] - p).normalize_or_zero();
-            let c = (v[2] - p).normalize_or_zero();
+            let [a, b, c] = unit_directions(v, p);
             let n = [a.cross(b), b.cross(c), c.cross(a)];
             if n.iter().any(|n| n.length_squared() == 0.0) {
                 return None;
@@ -114,11 +129,17 @@ macro_rules! spherical_triangle_routines {
             Some(([a, b, c], n.map(|n| n.normalize())))
         }
 
+        /// The directions of [`directions_and_normals`], `None` where it
+        /// gives `None`.
+        #[inline(always)]
+        #[allow(dead_code)]
+        fn directions_checked(v: [$V3; 3], p: $V3) -> Option<[$V3; 3]> {
+            directions_and_normals(v, p).map(|(d, _)| d)
+        }
+
         /// The unit directions (a, b, c) of [`directions_and_normals`] and
         /// the spherical triangle's angles at a, b, c (between the great
-        /// circles' planes), or `None` for a degenerate triangle. (In f32
-        /// the routines use its lanes form; this one is what the tests hold
-        /// that to.)
+        /// circles' planes), or `None` for a degenerate triangle.
         #[inline(always)]
         #[allow(dead_code)]
         fn directions_and_angles(v: [$V3; 3], p: $V3) -> Option<([$V3; 3], [$f; 3])> {
@@ -203,7 +224,7 @@ macro_rules! spherical_triangle_routines {
         /// `InvertSphericalTriangleSample`. Clamped to \[0,1\]²; (0.5, 0.5) for
         /// degenerate configurations.
         pub fn invert_spherical_triangle_sample(v: [$V3; 3], p: $V3, w: $V3) -> $V2 {
-            let Some(([a, b, c], _)) = directions_and_normals(v, p) else {
+            let Some([a, b, c]) = $dirs_checked(v, p) else {
                 return $V2::splat(0.5);
             };
             // c′: where the great circle through b and w meets arc a–c.
@@ -228,27 +249,61 @@ spherical_triangle_routines!(
     Vec3,
     keep_arc_vertex,
     crate::math::asin,
+    unit_directions_lanes,
+    directions_checked_lanes,
     directions_and_angles_lanes
 );
 
-/// `directions_and_angles` in f32, bit for bit, with the three directions,
-/// the three great-circle normals and the three angles each in the lanes
-/// of one [`Vec3x4`] (the fourth lane repeats the first).
+/// The unit directions from `p` to the vertices of `v` in lanes 0 to 2 (3
+/// repeats 0), as `unit_directions` computes them.
 #[inline(always)]
-fn directions_and_angles_lanes(v: [Vec3; 3], p: Vec3) -> Option<([Vec3; 3], [f32; 3])> {
-    let d = Vec3x4::from_array([v[0] - p, v[1] - p, v[2] - p, v[0] - p]).normalize_or_zero();
+fn directions_in_lanes(v: [Vec3; 3], p: Vec3) -> Vec3x4 {
+    Vec3x4::from_array([v[0] - p, v[1] - p, v[2] - p, v[0] - p]).normalize_or_zero()
+}
+
+/// The (unnormalised) great-circle normals a × b, b × c, c × a of the
+/// directions `d` of [`directions_in_lanes`], lane 3 repeating lane 0;
+/// `None` when one is zero, as `directions_and_normals` decides.
+#[inline(always)]
+fn great_circle_normals_in_lanes(d: Vec3x4) -> Option<Vec3x4> {
     // (a, b, c, a) rotated to (b, c, a, b).
     let next = Vec3x4 {
         x: d.x.yzxy(),
         y: d.y.yzxy(),
         z: d.z.yzxy(),
     };
-    // a × b, b × c, c × a.
     let n = d.cross(next);
-    if n.length_squared().cmpeq(Vec4::ZERO).any() {
-        return None;
-    }
-    let n = n.normalize();
+    (!n.length_squared().cmpeq(Vec4::ZERO).any()).then_some(n)
+}
+
+/// The first three lanes.
+#[inline(always)]
+fn first_three(v: Vec3x4) -> [Vec3; 3] {
+    let [a, b, c, _] = v.to_array();
+    [a, b, c]
+}
+
+/// `unit_directions` in f32, bit for bit, in lanes.
+#[inline(always)]
+fn unit_directions_lanes(v: [Vec3; 3], p: Vec3) -> [Vec3; 3] {
+    first_three(directions_in_lanes(v, p))
+}
+
+/// `directions_checked` in f32, bit for bit, in lanes.
+#[inline(always)]
+fn directions_checked_lanes(v: [Vec3; 3], p: Vec3) -> Option<[Vec3; 3]> {
+    let d = directions_in_lanes(v, p);
+    great_circle_normals_in_lanes(d)?;
+    Some(first_three(d))
+}
+
+/// `directions_and_angles` in f32, bit for bit, with the three directions,
+/// the three great-circle normals and the three angles each in the lanes
+/// of one [`Vec3x4`] (the fourth lane repeats the first).
+#[inline(always)]
+fn directions_and_angles_lanes(v: [Vec3; 3], p: Vec3) -> Option<([Vec3; 3], [f32; 3])> {
+    let d = directions_in_lanes(v, p);
+    let n = great_circle_normals_in_lanes(d)?.normalize();
     // The angle at a is between n_ab and −n_ca, at b between n_bc and
     // −n_ab, at c between n_ca and −n_bc: −n rotated to (n_ca, n_ab, n_bc).
     let previous = Vec3x4 {
@@ -257,8 +312,7 @@ fn directions_and_angles_lanes(v: [Vec3; 3], p: Vec3) -> Option<([Vec3; 3], [f32
         z: n.z.zxyz(),
     };
     let angles = angle_between4(n, -previous).to_array();
-    let [a, b, c, _] = d.to_array();
-    Some(([a, b, c], [angles[0], angles[1], angles[2]]))
+    Some((first_three(d), [angles[0], angles[1], angles[2]]))
 }
 
 /// [`angle_between`] of four pairs of unit vectors, lane for lane the same
@@ -313,6 +367,8 @@ pub mod in_f64 {
         DVec3,
         refine_arc_vertex,
         f64::asin,
+        unit_directions,
+        directions_checked,
         directions_and_angles
     );
 
@@ -461,12 +517,13 @@ pub fn cosine_warp_weights(v: [Vec3; 3], p: Vec3, n: Vec3) -> [f32; 4] {
 mod tests {
     use super::*;
 
-    /// The lanes form of `directions_and_angles` gives its bits: on random
+    /// The lanes forms of `directions_and_angles`, `directions_checked` and
+    /// `unit_directions` give their bits: on random
     /// triangles seen from random points (large and tiny, acute and obtuse
     /// angles), on slivers seen from near their plane, and on degenerate
     /// ones (two vertices in one direction), where both give `None`.
     #[test]
-    fn directions_and_angles_lanes_is_the_scalar_form() {
+    fn direction_lanes_are_the_scalar_forms() {
         let mut rng = crate::rng::Pcg32::new(21, 3);
         let mut v3 = |s: f32| (rng.next_3d() - Vec3::splat(0.5)) * s;
         let bits = |x: Option<([Vec3; 3], [f32; 3])>| {
@@ -494,6 +551,15 @@ mod tests {
                 bits(directions_and_angles_lanes(v, p)),
                 bits(want),
                 "{v:?} from {p}"
+            );
+            let dirs = |d: Option<[Vec3; 3]>| d.map(|d| d.map(|d| d.to_array().map(f32::to_bits)));
+            assert_eq!(
+                dirs(directions_checked_lanes(v, p)),
+                dirs(directions_checked(v, p))
+            );
+            assert_eq!(
+                dirs(Some(unit_directions_lanes(v, p))),
+                dirs(Some(unit_directions(v, p)))
             );
             if want.is_some() { some += 1 } else { none += 1 }
         }
