@@ -307,81 +307,15 @@ fn scramble_lanes_avx2(
     )
 }
 
-/// [`sobol_quad_lanes_avx2`] with the sixteen output lanes in one vector:
-/// group `k` in 128-bit lane `k`, in dimension order.
+/// [`sobol_quad_lanes_avx2`]'s two vectors as one: group `k` in 128-bit
+/// lane `k`, in dimension order.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl")]
 #[inline]
 fn sobol_quad_lanes_avx512(index: u32, s: std::arch::x86_64::__m128i) -> std::arch::x86_64::__m512 {
     use std::arch::x86_64::*;
-    let p = sobol_quad_points(index, s);
-    let points = _mm512_inserti64x4::<1>(
-        _mm512_castsi256_si512(_mm256_set_m128i(p[1], p[0])),
-        _mm256_set_m128i(p[3], p[2]),
-    );
-    // Lane seeds seed · 0x9c8f2d3b, each over its group's four lanes.
-    let sm = _mm512_castsi128_si512(_mm_mullo_epi32(s, _mm_set1_epi32(0x9c8f_2d3b_u32 as i32)));
-    let spread = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
-    scramble_lanes_avx512(points, _mm512_permutexvar_epi32(spread, sm))
-}
-
-/// [`scramble_lanes_avx2`] on sixteen lanes (four groups), bit for bit.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl")]
-#[inline]
-fn scramble_lanes_avx512(
-    points: std::arch::x86_64::__m512i,
-    seeds: std::arch::x86_64::__m512i,
-) -> std::arch::x86_64::__m512 {
-    use std::arch::x86_64::*;
-    let c = |x: u32| _mm512_set1_epi32(x as i32);
-    let mul = |a: __m512i, k: u32| _mm512_mullo_epi32(a, c(k));
-    let xor = |a: __m512i, b: __m512i| _mm512_xor_si512(a, b);
-    // The crate's lane constants, in each group's four lanes.
-    let lanes = _mm512_broadcast_i32x4(_mm_setr_epi32(
-        0x912f_69ba_u32 as i32,
-        0x174f_18ab,
-        0x691e_72ca,
-        0xb40c_c1b8_u32 as i32,
-    ));
-    // hash
-    let mut h = xor(xor(seeds, lanes), c(0xe6fe_3beb));
-    h = xor(h, _mm512_srli_epi32::<16>(h));
-    h = mul(h, 0x7feb_352d);
-    h = xor(h, _mm512_srli_epi32::<15>(h));
-    h = mul(h, 0x846c_a68b);
-    h = xor(h, _mm512_srli_epi32::<16>(h));
-    // owen_scramble_rev(points, h)
-    let mut n = xor(points, mul(points, 0x3d20_adea));
-    n = _mm512_add_epi32(n, h);
-    n = _mm512_mullo_epi32(n, _mm512_or_si512(_mm512_srli_epi32::<16>(h), c(1)));
-    n = xor(n, mul(n, 0x0552_6c56));
-    n = xor(n, mul(n, 0x53a2_2864));
-    // reverse_bits, as in the AVX2 form: each byte's bits by nibble
-    // lookups (`_mm512_shuffle_epi8` looks up within each 128-bit lane),
-    // then the bytes of each lane in reverse order.
-    let table = |t: [u8; 16]| {
-        // SAFETY: `t` holds the 16 bytes read.
-        _mm512_broadcast_i32x4(unsafe { _mm_loadu_si128(t.as_ptr().cast()) })
-    };
-    let rev_nibble_low = table(REV_NIBBLE);
-    let rev_nibble_high = table(REV_NIBBLE.map(|r| r << 4));
-    let nibble = _mm512_set1_epi8(0x0f);
-    let low = _mm512_and_si512(n, nibble);
-    let high = _mm512_and_si512(_mm512_srli_epi16::<4>(n), nibble);
-    let bytes = _mm512_or_si512(
-        _mm512_shuffle_epi8(rev_nibble_high, low),
-        _mm512_shuffle_epi8(rev_nibble_low, high),
-    );
-    let reversed = _mm512_shuffle_epi8(bytes, table(BYTES_REVERSED));
-    // u32_to_f32_norm
-    _mm512_sub_ps(
-        _mm512_castsi512_ps(_mm512_or_si512(
-            _mm512_srli_epi32::<9>(reversed),
-            c(0x3f80_0000),
-        )),
-        _mm512_set1_ps(1.0),
-    )
+    let (f01, f23) = sobol_quad_lanes_avx2(index, s);
+    _mm512_insertf32x8::<1>(_mm512_castps256_ps512(f01), f23)
 }
 
 /// Which numbers a [`PixelSampler`] hands out.
@@ -520,6 +454,47 @@ fn has_avx512_window() -> bool {
         && std::is_x86_feature_detected!("avx512vl")
 }
 
+/// `PixelSampler::group_seed` of groups `g` .. `g + 4` in the four 64-bit
+/// lanes (SplitMix64's finaliser, `mix64`), with `mul(a, k)` the lanes'
+/// products by `k` modulo 2^64 (the caller's instruction set decides how).
+///
+/// # Safety
+/// The CPU must have AVX2. Inlined into its callers, whose target features
+/// then compile it and `mul`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn group_seed_lanes(
+    key: u64,
+    g: u32,
+    mul: impl Fn(std::arch::x86_64::__m256i, u64) -> std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    const K: u64 = 0xa076_1d64_78bd_642f;
+    // SAFETY: the caller guarantees AVX2.
+    unsafe {
+        let steps = _mm256_setr_epi64x(
+            0,
+            K as i64,
+            K.wrapping_mul(2) as i64,
+            K.wrapping_mul(3) as i64,
+        );
+        let gk = _mm256_add_epi64(
+            _mm256_set1_epi64x(u64::from(g).wrapping_mul(K) as i64),
+            steps,
+        );
+        let mut z = _mm256_xor_si256(_mm256_set1_epi64x(key as i64), gk);
+        z = mul(
+            _mm256_xor_si256(z, _mm256_srli_epi64::<30>(z)),
+            0xbf58_476d_1ce4_e5b9,
+        );
+        z = mul(
+            _mm256_xor_si256(z, _mm256_srli_epi64::<27>(z)),
+            0x94d0_49bb_1331_11eb,
+        );
+        _mm256_xor_si256(z, _mm256_srli_epi64::<31>(z))
+    }
+}
+
 /// `PixelSampler::ahead_first` when no groups are computed ahead.
 const NO_GROUP: u32 = u32::MAX;
 
@@ -641,40 +616,25 @@ impl PixelSampler {
     }
 
     /// [`PixelSampler::compute_ahead_avx2`] in AVX-512, bit for bit: the
-    /// group seeds' 64-bit products are single multiplies (AVX512DQ), the
-    /// sixteen output lanes are scrambled in one vector, and one in-lane
-    /// permutation puts all four groups in slot order. About 40 % fewer
-    /// instructions than the AVX2 form (169 against 236), and shorter chains
-    /// of dependent multiplies: the small-light box renders 3.6 % faster,
-    /// and Sobol's time over independent numbers there fell from about 8 %
-    /// to 3 %.
+    /// group seeds' 64-bit products are single multiplies (AVX512DQ) and
+    /// one in-lane permutation of a 16-lane vector puts all four groups in
+    /// slot order, stored at once. 174 instructions against the AVX2
+    /// form's 236, and shorter chains of dependent multiplies: the
+    /// small-light box renders 3.6 % faster (one thread), and Sobol's time
+    /// over independent numbers there is +3.3 %. Scrambling the sixteen
+    /// lanes as one 512-bit vector instead of two 256-bit ones (the AVX2
+    /// form's `scramble_lanes_avx2`) saved only 5 instructions more.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl")]
     unsafe fn compute_ahead_avx512(&mut self, g: u32) {
         use std::arch::x86_64::*;
-        // `group_seed` of g .. g + 4 (SplitMix64's finaliser, `mix64`).
-        const K: u64 = 0xa076_1d64_78bd_642f;
-        let steps = _mm256_setr_epi64x(
-            0,
-            K as i64,
-            K.wrapping_mul(2) as i64,
-            K.wrapping_mul(3) as i64,
-        );
-        let gk = _mm256_add_epi64(
-            _mm256_set1_epi64x(u64::from(g).wrapping_mul(K) as i64),
-            steps,
-        );
-        let mul = |a: __m256i, k: u64| _mm256_mullo_epi64(a, _mm256_set1_epi64x(k as i64));
-        let mut z = _mm256_xor_si256(_mm256_set1_epi64x(self.key as i64), gk);
-        z = mul(
-            _mm256_xor_si256(z, _mm256_srli_epi64::<30>(z)),
-            0xbf58_476d_1ce4_e5b9,
-        );
-        z = mul(
-            _mm256_xor_si256(z, _mm256_srli_epi64::<27>(z)),
-            0x94d0_49bb_1331_11eb,
-        );
-        z = _mm256_xor_si256(z, _mm256_srli_epi64::<31>(z));
+        // `group_seed` of g .. g + 4, with single 64-bit multiplies.
+        // SAFETY: the CPU has AVX2 (implied by AVX-512F).
+        let z = unsafe {
+            group_seed_lanes(self.key, g, |a, k| {
+                _mm256_mullo_epi64(a, _mm256_set1_epi64x(k as i64))
+            })
+        };
         // The high halves, as `group_seed(g) >> 32` does.
         let seeds = _mm256_cvtepi64_epi32(_mm256_srli_epi64::<32>(z));
         let f = sobol_quad_lanes_avx512(self.index, seeds);
@@ -702,9 +662,9 @@ impl PixelSampler {
     #[target_feature(enable = "avx2")]
     unsafe fn compute_ahead_avx2(&mut self, g: u32) {
         use std::arch::x86_64::*;
-        // `group_seed` of g .. g + 4 (SplitMix64's finaliser, `mix64`):
-        // AVX2 multiplies 32 × 32 → 64 bits, so a 64-bit product is
-        // lo·lo + ((hi·lo + lo·hi) << 32), exact modulo 2^64.
+        // `group_seed` of g .. g + 4. AVX2 multiplies 32 × 32 → 64 bits, so
+        // a 64-bit product is lo·lo + ((hi·lo + lo·hi) << 32), exact modulo
+        // 2^64.
         let mul64 = |a: __m256i, k: u64| {
             let b = _mm256_set1_epi64x(k as i64);
             let cross = _mm256_add_epi64(
@@ -713,27 +673,8 @@ impl PixelSampler {
             );
             _mm256_add_epi64(_mm256_mul_epu32(a, b), _mm256_slli_epi64::<32>(cross))
         };
-        const K: u64 = 0xa076_1d64_78bd_642f;
-        let steps = _mm256_setr_epi64x(
-            0,
-            K as i64,
-            K.wrapping_mul(2) as i64,
-            K.wrapping_mul(3) as i64,
-        );
-        let gk = _mm256_add_epi64(
-            _mm256_set1_epi64x(u64::from(g).wrapping_mul(K) as i64),
-            steps,
-        );
-        let mut z = _mm256_xor_si256(_mm256_set1_epi64x(self.key as i64), gk);
-        z = mul64(
-            _mm256_xor_si256(z, _mm256_srli_epi64::<30>(z)),
-            0xbf58_476d_1ce4_e5b9,
-        );
-        z = mul64(
-            _mm256_xor_si256(z, _mm256_srli_epi64::<27>(z)),
-            0x94d0_49bb_1331_11eb,
-        );
-        z = _mm256_xor_si256(z, _mm256_srli_epi64::<31>(z));
+        // SAFETY: the CPU has AVX2.
+        let z = unsafe { group_seed_lanes(self.key, g, mul64) };
         // The high halves, as `group_seed(g) >> 32` does.
         let seeds = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
             z,
