@@ -718,10 +718,6 @@ mod tests {
         }
     }
 
-    /// `new_pair` is `new` of each triangle bit for bit: a quad's two
-    /// triangles (both windings of the shared diagonal, and one triangle
-    /// re-rotated), triangles sharing one vertex or none, and the same
-    /// triangle twice, from random receivers above them.
     /// `points_above_plane` in lanes agrees with its scalar definition for
     /// 1 to 9 points (short and several chunks), on random points around
     /// the plane, and for points on it (n·d = 0, never above at margin 0).
@@ -793,6 +789,10 @@ mod tests {
         check([z, Vec3::X, z, Vec3::Y], [Vec3::X, z, z, Vec3::Y], Vec3::Z);
     }
 
+    /// `new_pair` is `new` of each triangle bit for bit: a quad's two
+    /// triangles (both windings of the shared diagonal, and one triangle
+    /// re-rotated), triangles sharing one vertex or none, and the same
+    /// triangle twice, from random receivers above them.
     #[test]
     fn new_pair_is_new_of_each() {
         let mut rng = crate::rng::Pcg32::new(3, 9);

@@ -107,8 +107,9 @@ macro_rules! spherical_triangle_routines {
         }
 
         /// The unit directions from `p` to the vertices of `v` (zero for a
-        /// vertex at `p`). (In f32 the routines use its lanes form; this one
-        /// is what the tests hold that to. Likewise for the next two.)
+        /// vertex at `p`). In f32 the routines use its lanes form, and this
+        /// one is what the tests hold that to; likewise for
+        /// `directions_checked` and `directions_and_angles`.
         #[inline(always)]
         #[allow(dead_code)]
         fn unit_directions(v: [$V3; 3], p: $V3) -> [$V3; 3] {
