@@ -444,6 +444,17 @@ const WINDOW_ORDER_FROM_LIGHT: [i32; 16] = window_order(1);
 #[cfg(target_arch = "x86_64")]
 const WINDOW_ORDER_FROM_BSDF: [i32; 16] = window_order(2);
 
+/// [`window_order`]`(g)`, from the three there are.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn window_order_at(g: u32) -> &'static [i32; 16] {
+    match g {
+        0 => &WINDOW_ORDER_FROM_CAMERA,
+        _ if g % 2 == 1 => &WINDOW_ORDER_FROM_LIGHT,
+        _ => &WINDOW_ORDER_FROM_BSDF,
+    }
+}
+
 /// Whether the CPU has what [`PixelSampler::compute_ahead_avx512`] uses.
 #[cfg(target_arch = "x86_64")]
 #[inline]
@@ -639,11 +650,7 @@ impl PixelSampler {
         let seeds = _mm256_cvtepi64_epi32(_mm256_srli_epi64::<32>(z));
         let f = sobol_quad_lanes_avx512(self.index, seeds);
         // Each group's lanes in its slot order (`slots`), in place.
-        let order = match g {
-            0 => WINDOW_ORDER_FROM_CAMERA,
-            _ if g % 2 == 1 => WINDOW_ORDER_FROM_LIGHT,
-            _ => WINDOW_ORDER_FROM_BSDF,
-        };
+        let order = window_order_at(g);
         // SAFETY: `order` holds 16 i32, `ahead` 16 floats.
         unsafe {
             let order = _mm512_loadu_si512(order.as_ptr().cast());
@@ -680,39 +687,15 @@ impl PixelSampler {
             z,
             _mm256_setr_epi32(1, 3, 5, 7, 1, 3, 5, 7),
         ));
-        // The slot orders of two consecutive groups (`in_slots`), as the
-        // in-lane indices of `_mm256_permutevar_ps`.
-        let order = |a: [usize; 4], b: [usize; 4]| {
-            _mm256_setr_epi32(
-                a[0] as i32,
-                a[1] as i32,
-                a[2] as i32,
-                a[3] as i32,
-                b[0] as i32,
-                b[1] as i32,
-                b[2] as i32,
-                b[3] as i32,
-            )
-        };
-        // Past the camera the kinds alternate, so groups g + 2, g + 3 are
-        // ordered as g, g + 1 are.
-        let (first, second) = match g {
-            0 => (
-                order(Self::slots(0), Self::slots(1)),
-                order(Self::slots(2), Self::slots(3)),
-            ),
-            _ if g % 2 == 1 => {
-                let o = order(Self::slots(1), Self::slots(2));
-                (o, o)
-            }
-            _ => {
-                let o = order(Self::slots(2), Self::slots(3));
-                (o, o)
-            }
-        };
         let (f01, f23) = sobol_quad_lanes_avx2(self.index, seeds);
-        // SAFETY: `ahead` holds 16 floats.
+        // Each group's lanes in its slot order (`slots`), in place.
+        let order = window_order_at(g);
+        // SAFETY: `order` holds 16 i32, `ahead` 16 floats.
         unsafe {
+            let (first, second) = (
+                _mm256_loadu_si256(order.as_ptr().cast()),
+                _mm256_loadu_si256(order.as_ptr().add(8).cast()),
+            );
             let out = self.ahead.as_mut_ptr().cast::<f32>();
             _mm256_storeu_ps(out, _mm256_permutevar_ps(f01, first));
             _mm256_storeu_ps(out.add(8), _mm256_permutevar_ps(f23, second));
