@@ -307,17 +307,6 @@ fn scramble_lanes_avx2(
     )
 }
 
-/// [`sobol_quad_lanes_avx2`]'s two vectors as one: group `k` in 128-bit
-/// lane `k`, in dimension order.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl")]
-#[inline]
-fn sobol_quad_lanes_avx512(index: u32, s: std::arch::x86_64::__m128i) -> std::arch::x86_64::__m512 {
-    use std::arch::x86_64::*;
-    let (f01, f23) = sobol_quad_lanes_avx2(index, s);
-    _mm512_insertf32x8::<1>(_mm512_castps256_ps512(f01), f23)
-}
-
 /// Which numbers a [`PixelSampler`] hands out.
 ///
 /// ```
@@ -465,46 +454,9 @@ fn has_avx512_window() -> bool {
         && std::is_x86_feature_detected!("avx512vl")
 }
 
-/// `PixelSampler::group_seed` of groups `g` .. `g + 4` in the four 64-bit
-/// lanes (SplitMix64's finaliser, `mix64`), with `mul(a, k)` the lanes'
-/// products by `k` modulo 2^64 (the caller's instruction set decides how).
-///
-/// # Safety
-/// The CPU must have AVX2. Inlined into its callers, whose target features
-/// then compile it and `mul`.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn group_seed_lanes(
-    key: u64,
-    g: u32,
-    mul: impl Fn(std::arch::x86_64::__m256i, u64) -> std::arch::x86_64::__m256i,
-) -> std::arch::x86_64::__m256i {
-    use std::arch::x86_64::*;
-    const K: u64 = 0xa076_1d64_78bd_642f;
-    // SAFETY: the caller guarantees AVX2.
-    unsafe {
-        let steps = _mm256_setr_epi64x(
-            0,
-            K as i64,
-            K.wrapping_mul(2) as i64,
-            K.wrapping_mul(3) as i64,
-        );
-        let gk = _mm256_add_epi64(
-            _mm256_set1_epi64x(u64::from(g).wrapping_mul(K) as i64),
-            steps,
-        );
-        let mut z = _mm256_xor_si256(_mm256_set1_epi64x(key as i64), gk);
-        z = mul(
-            _mm256_xor_si256(z, _mm256_srli_epi64::<30>(z)),
-            0xbf58_476d_1ce4_e5b9,
-        );
-        z = mul(
-            _mm256_xor_si256(z, _mm256_srli_epi64::<27>(z)),
-            0x94d0_49bb_1331_11eb,
-        );
-        _mm256_xor_si256(z, _mm256_srli_epi64::<31>(z))
-    }
-}
+/// The odd constant by which a group's index is spread over 64 bits before
+/// it is mixed into the sample's key (`PixelSampler::group_seed`).
+const GROUP_KEY_STEP: u64 = 0xa076_1d64_78bd_642f;
 
 /// `PixelSampler::ahead_first` when no groups are computed ahead.
 const NO_GROUP: u32 = u32::MAX;
@@ -627,33 +579,25 @@ impl PixelSampler {
     }
 
     /// [`PixelSampler::compute_ahead_avx2`] in AVX-512, bit for bit: the
-    /// group seeds' 64-bit products are single multiplies (AVX512DQ) and
-    /// one in-lane permutation of a 16-lane vector puts all four groups in
-    /// slot order, stored at once. 174 instructions against the AVX2
-    /// form's 236, and shorter chains of dependent multiplies: the
-    /// small-light box renders 3.6 % faster (one thread), and Sobol's time
-    /// over independent numbers there is +3.3 %. Scrambling the sixteen
-    /// lanes as one 512-bit vector instead of two 256-bit ones (the AVX2
-    /// form's `scramble_lanes_avx2`) saved only 5 instructions more.
+    /// group seeds' 64-bit products are single multiplies (AVX512DQ), and
+    /// the two vectors of groups go into one 16-lane vector, put in slot
+    /// order by one permutation and stored at once (the compiler then runs
+    /// the scramble in 512-bit lanes too). 174 instructions against the
+    /// AVX2 form's 223, and shorter chains of dependent multiplies: the
+    /// small-light box rendered 3.6 % faster on one thread, and Sobol's time
+    /// over independent numbers there was +3.3 %.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl")]
     unsafe fn compute_ahead_avx512(&mut self, g: u32) {
         use std::arch::x86_64::*;
-        // `group_seed` of g .. g + 4, with single 64-bit multiplies.
-        // SAFETY: the CPU has AVX2 (implied by AVX-512F).
-        let z = unsafe {
-            group_seed_lanes(self.key, g, |a, k| {
-                _mm256_mullo_epi64(a, _mm256_set1_epi64x(k as i64))
-            })
-        };
-        // The high halves, as `group_seed(g) >> 32` does.
-        let seeds = _mm256_cvtepi64_epi32(_mm256_srli_epi64::<32>(z));
-        let f = sobol_quad_lanes_avx512(self.index, seeds);
-        // Each group's lanes in its slot order (`slots`), in place.
-        let order = window_order_at(g);
-        // SAFETY: `order` holds 16 i32, `ahead` 16 floats.
+        // SAFETY: the CPU has AVX2 (implied by AVX-512F); `order` holds 16
+        // i32, `ahead` 16 floats.
         unsafe {
-            let order = _mm512_loadu_si512(order.as_ptr().cast());
+            let (f01, f23) = self.window_groups(g, |a, k| {
+                _mm256_mullo_epi64(a, _mm256_set1_epi64x(k as i64))
+            });
+            let f = _mm512_insertf32x8::<1>(_mm512_castps256_ps512(f01), f23);
+            let order = _mm512_loadu_si512(window_order_at(g).as_ptr().cast());
             _mm512_storeu_ps(
                 self.ahead.as_mut_ptr().cast::<f32>(),
                 _mm512_permutevar_ps(f, order),
@@ -661,17 +605,15 @@ impl PixelSampler {
         }
     }
 
-    /// [`PixelSampler::compute_ahead`]'s Sobol groups in AVX2: the four
-    /// scramble seeds (`group_seed`) in four 64-bit lanes, the four groups
-    /// of [`sobol_4d_first_set_quad`] put in slot order by one lane
-    /// permutation per pair of groups and stored straight into `ahead`.
+    /// [`PixelSampler::compute_ahead`]'s Sobol groups in AVX2, which
+    /// multiplies 32 × 32 → 64 bits: a group seed's 64-bit product is
+    /// lo·lo + ((hi·lo + lo·hi) << 32), exact modulo 2^64. Each pair of
+    /// groups is put in slot order by one lane permutation and stored
+    /// straight into `ahead`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn compute_ahead_avx2(&mut self, g: u32) {
         use std::arch::x86_64::*;
-        // `group_seed` of g .. g + 4. AVX2 multiplies 32 × 32 → 64 bits, so
-        // a 64-bit product is lo·lo + ((hi·lo + lo·hi) << 32), exact modulo
-        // 2^64.
         let mul64 = |a: __m256i, k: u64| {
             let b = _mm256_set1_epi64x(k as i64);
             let cross = _mm256_add_epi64(
@@ -680,18 +622,10 @@ impl PixelSampler {
             );
             _mm256_add_epi64(_mm256_mul_epu32(a, b), _mm256_slli_epi64::<32>(cross))
         };
-        // SAFETY: the CPU has AVX2.
-        let z = unsafe { group_seed_lanes(self.key, g, mul64) };
-        // The high halves, as `group_seed(g) >> 32` does.
-        let seeds = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
-            z,
-            _mm256_setr_epi32(1, 3, 5, 7, 1, 3, 5, 7),
-        ));
-        let (f01, f23) = sobol_quad_lanes_avx2(self.index, seeds);
-        // Each group's lanes in its slot order (`slots`), in place.
-        let order = window_order_at(g);
-        // SAFETY: `order` holds 16 i32, `ahead` 16 floats.
+        // SAFETY: the CPU has AVX2; `order` holds 16 i32, `ahead` 16 floats.
         unsafe {
+            let (f01, f23) = self.window_groups(g, mul64);
+            let order = window_order_at(g);
             let (first, second) = (
                 _mm256_loadu_si256(order.as_ptr().cast()),
                 _mm256_loadu_si256(order.as_ptr().add(8).cast()),
@@ -702,11 +636,61 @@ impl PixelSampler {
         }
     }
 
+    /// Groups `g` .. `g + 4` in dimension order, two to a vector: the four
+    /// scramble seeds (`group_seed`) in four 64-bit lanes, with `mul(a, k)`
+    /// their products by `k` modulo 2^64, then [`sobol_4d_first_set_quad`]'s
+    /// lanes.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2. Inlined into its callers, whose target
+    /// features then compile it and `mul`.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn window_groups(
+        &self,
+        g: u32,
+        mul: impl Fn(std::arch::x86_64::__m256i, u64) -> std::arch::x86_64::__m256i,
+    ) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+        use std::arch::x86_64::*;
+        const K: u64 = GROUP_KEY_STEP;
+        // SAFETY: the caller guarantees AVX2.
+        unsafe {
+            // `group_seed` of g + k, k = 0 .. 4: SplitMix64's finaliser
+            // (`mix64`) of key ^ (g + k)·K.
+            let steps = _mm256_setr_epi64x(
+                0,
+                K as i64,
+                K.wrapping_mul(2) as i64,
+                K.wrapping_mul(3) as i64,
+            );
+            let gk = _mm256_add_epi64(
+                _mm256_set1_epi64x(u64::from(g).wrapping_mul(K) as i64),
+                steps,
+            );
+            let mut z = _mm256_xor_si256(_mm256_set1_epi64x(self.key as i64), gk);
+            z = mul(
+                _mm256_xor_si256(z, _mm256_srli_epi64::<30>(z)),
+                0xbf58_476d_1ce4_e5b9,
+            );
+            z = mul(
+                _mm256_xor_si256(z, _mm256_srli_epi64::<27>(z)),
+                0x94d0_49bb_1331_11eb,
+            );
+            z = _mm256_xor_si256(z, _mm256_srli_epi64::<31>(z));
+            // The high halves, as `group_seed(g) >> 32` does.
+            let seeds = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                z,
+                _mm256_setr_epi32(1, 3, 5, 7, 1, 3, 5, 7),
+            ));
+            sobol_quad_lanes_avx2(self.index, seeds)
+        }
+    }
+
     /// The hashed key of group `g` of this sample's pixel: its scramble seed
     /// (high half) or, past the sequence, its independent stream.
     #[inline]
     fn group_seed(&self, g: u32) -> u64 {
-        mix64(self.key ^ u64::from(g).wrapping_mul(0xa076_1d64_78bd_642f))
+        mix64(self.key ^ u64::from(g).wrapping_mul(GROUP_KEY_STEP))
     }
 
     /// The Sobol dimension each slot of group `g` reads (the layout: the
