@@ -9,6 +9,16 @@
 //! decomposition (`projected_triangle`, via
 //! [`spherical_triangle::angle_between`](crate::spherical_triangle::angle_between)).
 //!
+//! [`atan`] and [`atan2`] are Cephes' `atanf`, `atan2` on the magnitudes'
+//! quotient in [0, 1]. glibc's `atan2f` (and the `atanf` it calls) took
+//! about 3 % of the render time where triangle lamps are sampled by solid
+//! angle (Van Oosterom–Strackee's solid angle is an `atan2`).
+//!
+//! Not here: `sin_cos`. Cephes' `sinf`/`cosf` inlined (within 1.6 ulps)
+//! took 20 % more time than glibc's `sincosf` in a loop of independent
+//! calls, and 0.5 % more render instructions: glibc picks an FMA build at
+//! run time, and lumis's portable build has no FMA.
+//!
 //! ```
 //! use lumis_sampling::math::asin;
 //! assert_eq!(asin(0.0), 0.0);
@@ -77,6 +87,103 @@ pub fn asin4(x: Vec4) -> Vec4 {
     const FRAC_PI_4_LO: f32 = (std::f64::consts::FRAC_PI_4 - FRAC_PI_4_HI as f64) as f32;
     let y = Vec4::select(big, 2.0 * ((FRAC_PI_4_HI - r) + FRAC_PI_4_LO), r);
     y.copysign(x)
+}
+
+/// π/2 and π as a rounded `f32` plus the rounding's remainder, so that
+/// `(HI − r) + LO` keeps the bits of the constant that `f32` lacks.
+const FRAC_PI_2_HI: f32 = std::f32::consts::FRAC_PI_2;
+const FRAC_PI_2_LO: f32 = (std::f64::consts::FRAC_PI_2 - FRAC_PI_2_HI as f64) as f32;
+const PI_HI: f32 = std::f32::consts::PI;
+const PI_LO: f32 = (std::f64::consts::PI - PI_HI as f64) as f32;
+
+/// Arctangent of `lo/hi` for magnitudes `0 ≤ lo ≤ hi`, `hi > 0`: Cephes'
+/// `atanf` polynomial on [0, tan π/8] and, above, `π/4 + atan((lo − hi)/(lo
+/// + hi))`, that quotient taken from the magnitudes themselves (one
+/// rounding, not two through `lo/hi`).
+#[inline(always)]
+fn atan_of_ratio(lo: f32, hi: f32) -> f32 {
+    const FRAC_PI_4_HI: f32 = std::f32::consts::FRAC_PI_4;
+    const FRAC_PI_4_LO: f32 = (std::f64::consts::FRAC_PI_4 - FRAC_PI_4_HI as f64) as f32;
+    const TAN_FRAC_PI_8: f32 = 0.414_213_57;
+    let big = lo > TAN_FRAC_PI_8 * hi;
+    let x = if big { (lo - hi) / (lo + hi) } else { lo / hi };
+    let z = x * x;
+    let r =
+        (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1) * z * x
+            + x;
+    if big {
+        FRAC_PI_4_HI + (r + FRAC_PI_4_LO)
+    } else {
+        r
+    }
+}
+
+/// Arctangent of `x`, in (−π/2, π/2): Cephes' `atanf` (the polynomial of
+/// [`atan_of_ratio`]; above 1, `π/2 − atan(1/|x|)`). Within 1.9 ulps
+/// (`atan_and_atan2_are_within_their_bounds`); odd; ±π/2 at ±∞, NaN for NaN.
+///
+/// ```
+/// use lumis_sampling::math::atan;
+/// assert!((atan(1.0) - std::f32::consts::FRAC_PI_4).abs() < 1e-7);
+/// assert_eq!(atan(f32::INFINITY), std::f32::consts::FRAC_PI_2);
+/// ```
+#[inline]
+#[must_use]
+pub fn atan(x: f32) -> f32 {
+    let a = x.abs();
+    let y = if a > 1.0 {
+        if a == f32::INFINITY {
+            FRAC_PI_2_HI
+        } else {
+            (FRAC_PI_2_HI - atan_of_ratio(1.0, a)) + FRAC_PI_2_LO
+        }
+    } else {
+        atan_of_ratio(a, 1.0)
+    };
+    y.copysign(x)
+}
+
+/// The angle of `(x, y)` in [−π, π], as libm's `atan2(y, x)` including its
+/// signed zeros and infinities: the arctangent of min/max of the magnitudes
+/// (a ratio in [0, 1], so it cannot overflow), folded to the octant. Within
+/// 1.9 ulps (`atan_and_atan2_are_within_their_bounds`); NaN if either is
+/// NaN.
+/// glibc's `atan2f` (with the `atanf` it calls) was about 3 % of the
+/// render time of a scene of triangle lamps (solid angles by
+/// Van Oosterom–Strackee).
+///
+/// ```
+/// use lumis_sampling::math::atan2;
+/// use std::f32::consts::{FRAC_PI_2, PI};
+/// assert_eq!(atan2(1.0, 0.0), FRAC_PI_2);
+/// assert_eq!(atan2(0.0, -1.0), PI);
+/// assert_eq!(atan2(-0.0, 1.0).to_bits(), (-0.0f32).to_bits());
+/// ```
+#[inline]
+#[must_use]
+pub fn atan2(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    // 0/0 and ∞/∞ have no ratio; their angles are 0 and π/4 (those of 0/1
+    // and 1/1).
+    let (lo, hi) = if hi == 0.0 {
+        (0.0, 1.0)
+    } else if lo == f32::INFINITY {
+        (1.0, 1.0)
+    } else {
+        (lo, hi)
+    };
+    let mut r = atan_of_ratio(lo, hi);
+    if ay > ax {
+        r = (FRAC_PI_2_HI - r) + FRAC_PI_2_LO;
+    }
+    if x.is_sign_negative() {
+        r = (PI_HI - r) + PI_LO;
+    }
+    if x.is_nan() || y.is_nan() {
+        return f32::NAN;
+    }
+    r.copysign(y)
 }
 
 #[cfg(test)]
@@ -169,5 +276,85 @@ mod tests {
         assert!(asin(1.0 + f32::EPSILON).is_nan());
         assert!(asin(-1.5).is_nan());
         assert!(asin(f32::NAN).is_nan());
+    }
+
+    /// Error of `got` in ulps of `exact` (an f32 result's ulp).
+    fn ulps(got: f32, exact: f64) -> f64 {
+        if exact == 0.0 {
+            return if got == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        let ulp = 2f64.powi(exact.abs().log2().floor().max(-149.0 + 23.0) as i32 - 23);
+        (got as f64 - exact).abs() / ulp
+    }
+
+    /// `atan` on every 2^-20 step of [0, 4] (both sides of tan π/8 and of one)
+    /// and on a geometric grid up to 10^30, and `atan2` on a grid of 1024
+    /// directions per octant at several radii: within 1.9 ulps of `f64` (the
+    /// worst: 1.83 for `atan` at 0.4204, 1.80 for `atan2`). A coefficient
+    /// wrong in its fourth digit or a wrong octant fails it.
+    #[test]
+    fn atan_and_atan2_are_within_their_bounds() {
+        let mut worst = (0.0f64, 0.0f32);
+        for i in 0..=(4u32 << 20) {
+            let x = i as f32 / (1u32 << 20) as f32;
+            let e = ulps(atan(x), (x as f64).atan());
+            if e > worst.0 {
+                worst = (e, x);
+            }
+        }
+        let mut x = 1e-30f32;
+        while x < 1e30 {
+            let e = ulps(atan(x), (x as f64).atan()).max(ulps(atan(-x), (-x as f64).atan()));
+            if e > worst.0 {
+                worst = (e, x);
+            }
+            x *= 1.001;
+        }
+        assert!(worst.0 <= 1.9, "atan: {} ulps at {}", worst.0, worst.1);
+        let mut worst = (0.0f64, 0.0f32, 0.0f32);
+        for k in 0..8 * 1024 {
+            let phi = (k as f64 + 0.37) / (8.0 * 1024.0) * std::f64::consts::TAU;
+            for r in [1e-30f64, 1e-3, 1.0, 7.5, 1e30] {
+                let (y, x) = ((r * phi.sin()) as f32, (r * phi.cos()) as f32);
+                let e = ulps(atan2(y, x), (y as f64).atan2(x as f64));
+                if e > worst.0 {
+                    worst = (e, y, x);
+                }
+            }
+        }
+        assert!(
+            worst.0 <= 1.9,
+            "atan2: {} ulps at ({}, {})",
+            worst.0,
+            worst.1,
+            worst.2
+        );
+    }
+
+    /// libm's special values: signed zeros, infinities, NaN.
+    #[test]
+    fn atan_and_atan2_special_values_are_libms() {
+        let v = [
+            0.0f32,
+            -0.0,
+            1.0,
+            -1.0,
+            2.5,
+            -1e-40,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for &y in &v {
+            for &x in &v {
+                let (got, want) = (atan2(y, x), y.atan2(x));
+                assert!(
+                    got.to_bits() == want.to_bits() || (ulps(got, want as f64) <= 1.0),
+                    "atan2({y}, {x}) = {got}, libm {want}"
+                );
+            }
+            assert_eq!(atan(y).to_bits(), y.atan().to_bits(), "atan({y})");
+        }
+        assert!(atan2(f32::NAN, 1.0).is_nan() && atan2(1.0, f32::NAN).is_nan());
+        assert!(atan(f32::NAN).is_nan());
     }
 }

@@ -37,7 +37,8 @@ const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 /// `$refine(v, p, b, u_x, c′)` may polish Arvo's vertex c′ on arc a–c
 /// (identity in f32, Newton's method in f64); `$asin` is the arcsine
 /// (`crate::math::asin` in f32, within 2.1·10⁻⁷ and inlined, where libm's
-/// call showed in profiles; `f64::asin` in f64); `$unit_dirs`,
+/// call showed in profiles; `f64::asin` in f64); `$atan2` likewise
+/// (`crate::math::atan2` in f32, libm's in f64); `$unit_dirs`,
 /// `$dirs_checked` and `$dirs_angles` are `unit_directions`,
 /// `directions_checked` and `directions_and_angles` or forms of them with
 /// the same results (in f32 the lanes forms, `*_lanes`).
@@ -48,6 +49,7 @@ macro_rules! spherical_triangle_routines {
         $V3:ident,
         $refine:path,
         $asin:path,
+        $atan2:path,
         $unit_dirs:path,
         $dirs_checked:path,
         $dirs_angles:path
@@ -93,10 +95,7 @@ macro_rules! spherical_triangle_routines {
         /// 1983), accurate down to tiny triangles.
         #[inline]
         pub fn spherical_triangle_area(a: $V3, b: $V3, c: $V3) -> $f {
-            (2.0 * a
-                .dot(b.cross(c))
-                .atan2(1.0 + a.dot(b) + a.dot(c) + b.dot(c)))
-            .abs()
+            (2.0 * $atan2(a.dot(b.cross(c)), 1.0 + a.dot(b) + a.dot(c) + b.dot(c))).abs()
         }
 
         /// Solid angle (sr) that triangle `v` subtends from point `p`.
@@ -250,6 +249,7 @@ spherical_triangle_routines!(
     Vec3,
     keep_arc_vertex,
     crate::math::asin,
+    crate::math::atan2,
     unit_directions_lanes,
     directions_checked_lanes,
     directions_and_angles_lanes
@@ -368,6 +368,7 @@ pub mod in_f64 {
         DVec3,
         refine_arc_vertex,
         f64::asin,
+        f64::atan2,
         unit_directions,
         directions_checked,
         directions_and_angles

@@ -6,6 +6,7 @@
 //! to solid angle (or area, for the disk). Formulas follow pbrt-v4 §A.5
 //! and Shirley & Chiu 1997, "A Low Distortion Map Between Disk and Square".
 
+use crate::math::{atan, atan2};
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -20,7 +21,7 @@ const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 /// `[0, 1)`: `atan2` yields `(−π, π]`, shift negatives up by one turn.
 #[inline]
 fn angle_to_unit(x: f32, y: f32) -> f32 {
-    let mut phi = y.atan2(x) * INV_2PI;
+    let mut phi = atan2(y, x) * INV_2PI;
     if phi < 0.0 {
         phi += 1.0;
     }
@@ -70,10 +71,10 @@ pub fn uniform_disk_concentric_to_square(p: Vec2) -> Vec2 {
     // either sign of x. Symmetrically with the roles of x and y swapped.
     let o = if p.x.abs() > p.y.abs() {
         let r = len.copysign(p.x);
-        Vec2::new(r, r * (p.y / p.x).atan() / FRAC_PI_4)
+        Vec2::new(r, r * atan(p.y / p.x) / FRAC_PI_4)
     } else {
         let r = len.copysign(p.y);
-        Vec2::new(r * (p.x / p.y).atan() / FRAC_PI_4, r)
+        Vec2::new(r * atan(p.x / p.y) / FRAC_PI_4, r)
     };
     ((o + Vec2::ONE) * 0.5).clamp(Vec2::ZERO, Vec2::ONE)
 }

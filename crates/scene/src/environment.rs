@@ -238,8 +238,8 @@ impl Environment {
     /// (s, t) of a unit map direction: s from the left, t from the top.
     #[inline]
     pub fn direction_to_st(m: Vec3) -> Vec2 {
-        let s = 0.5 + m.z.atan2(m.x) / (2.0 * PI);
-        let t = 0.5 - m.y.clamp(-1.0, 1.0).asin() / PI;
+        let s = 0.5 + lumis_sampling::math::atan2(m.z, m.x) / (2.0 * PI);
+        let t = 0.5 - lumis_sampling::math::asin(m.y.clamp(-1.0, 1.0)) / PI;
         Vec2::new(s.clamp(0.0, 1.0), t.clamp(0.0, 1.0))
     }
 
