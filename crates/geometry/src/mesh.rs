@@ -185,9 +185,9 @@ pub struct SurfaceInteraction {
 /// Bound on the error of `p = b0·p0 + b1·p1 + b2·p2` (pbrt-v4 eq. 6.39 with
 /// γ(7) as in pbrt-v4's `Triangle::InteractionFromIntersection`).
 #[inline]
-fn barycentric_point(v: [Vec3; 3], b: Vec3) -> (Vec3, Vec3) {
+fn barycentric_point(v: [Vec3A; 3], b: Vec3) -> (Vec3, Vec3) {
     // In SIMD lanes (`Vec3A`): the same roundings as the scalar form.
-    let [v0, v1, v2] = v.map(Vec3A::from);
+    let [v0, v1, v2] = v;
     let (b0, b1, b2) = (Vec3A::splat(b.x), Vec3A::splat(b.y), Vec3A::splat(b.z));
     let p = b0 * v0 + b1 * v1 + b2 * v2;
     let err = gamma(7) * ((b0 * v0).abs() + (b1 * v1).abs() + (b2 * v2).abs());
@@ -197,17 +197,17 @@ fn barycentric_point(v: [Vec3; 3], b: Vec3) -> (Vec3, Vec3) {
 /// Unit normal of the winding; `+Z` for a degenerate (zero-area) triangle so the
 /// result is always a finite unit vector.
 #[inline]
-pub(crate) fn geometric_normal(v: [Vec3; 3]) -> Vec3 {
+pub(crate) fn geometric_normal(v: [Vec3A; 3]) -> Vec3 {
     // In SIMD lanes (`Vec3A`): the same roundings as the scalar form.
-    let [v0, v1, v2] = v.map(Vec3A::from);
+    let [v0, v1, v2] = v;
     let n = (v1 - v0).cross(v2 - v0);
     let len = n.length();
     if len > 0.0 && len.is_finite() {
         (n / len).into()
     } else {
         // Retry in f64 for triangles so small that the f32 cross product underflows.
-        let a = (v[1] - v[0]).as_dvec3();
-        let b = (v[2] - v[0]).as_dvec3();
+        let a = Vec3::from(v[1] - v[0]).as_dvec3();
+        let b = Vec3::from(v[2] - v[0]).as_dvec3();
         let n = a.cross(b).normalize_or_zero().as_vec3();
         if n != Vec3::ZERO {
             n.normalize()
@@ -246,6 +246,21 @@ impl TriangleMesh {
             self.positions[a as usize],
             self.positions[b as usize],
             self.positions[c as usize],
+        ]
+    }
+
+    /// [`Self::vertices`] in SIMD lanes, each position read straight into
+    /// its vector. Built from a `[Vec3; 3]` on the stack instead, the
+    /// compiler stored each position in 8- and 4-byte pieces and read them
+    /// back as 16-byte vectors: a failed store-to-load forward that held 16 %
+    /// of `interaction_at`'s profile samples (huge lamp).
+    #[inline(always)]
+    fn vertices_a(&self, prim: u32) -> [Vec3A; 3] {
+        let [a, b, c] = self.triangles[prim as usize];
+        [
+            Vec3A::from(self.positions[a as usize]),
+            Vec3A::from(self.positions[b as usize]),
+            Vec3A::from(self.positions[c as usize]),
         ]
     }
 
@@ -529,7 +544,7 @@ impl TriangleMesh {
     /// Used for light samples.
     #[inline]
     pub fn point_on(&self, prim: u32, b: Vec3) -> (Vec3, Vec3, Vec3) {
-        let v = self.vertices(prim);
+        let v = self.vertices_a(prim);
         let (p, err) = barycentric_point(v, b);
         (p, err, geometric_normal(v))
     }
@@ -538,7 +553,7 @@ impl TriangleMesh {
     /// (for callers that cache it).
     #[inline]
     pub fn point_and_error(&self, prim: u32, b: Vec3) -> (Vec3, Vec3) {
-        barycentric_point(self.vertices(prim), b)
+        barycentric_point(self.vertices_a(prim), b)
     }
 
     /// The full [`SurfaceInteraction`] at barycentrics `b` on `prim`.
@@ -561,11 +576,7 @@ impl TriangleMesh {
     #[inline]
     fn interaction_at_impl(&self, prim: u32, b: Vec3, ng: Option<Vec3>) -> SurfaceInteraction {
         let [i0, i1, i2] = self.triangles[prim as usize];
-        let v = [
-            self.positions[i0 as usize],
-            self.positions[i1 as usize],
-            self.positions[i2 as usize],
-        ];
+        let v = self.vertices_a(prim);
         let (p, p_error) = barycentric_point(v, b);
         let ng = match ng {
             Some(n) => n,
