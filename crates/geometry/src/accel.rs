@@ -25,6 +25,7 @@ use std::time::{Duration, Instant};
 /// The barycentrics are the weights of vertices 1 and 2; vertex 0 has
 /// `b0 = 1 − b1 − b2`. All three are in `[0, 1]` up to rounding.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct Hit {
     /// Ray parameter of the hit (units of `ray.dir`), `0 < t < ray.t_max`.
     pub t: f32,
@@ -34,6 +35,20 @@ pub struct Hit {
     pub b1: f32,
     /// Barycentric weight of vertex 2.
     pub b2: f32,
+}
+
+impl Hit {
+    /// The hit whose fields are the lanes of `v` (`prim`'s bits in lane 1),
+    /// so that the traversal writes it with one 16-byte store. Written field
+    /// by field, a caller's 8-byte read of `(b1, b2)` (the compiler pairs
+    /// their clamps) spanned two 4-byte stores, which the CPU cannot forward
+    /// to a load: the stall held about 1 % of the render's profile samples.
+    #[inline(always)]
+    fn from_lanes(v: Vec4) -> Hit {
+        // SAFETY: `Hit` is `repr(C)`, four 4-byte fields (16 bytes, as
+        // `Vec4`), and every bit pattern is a valid `f32` or `u32`.
+        unsafe { std::mem::transmute::<Vec4, Hit>(v) }
+    }
 }
 
 /// Triangle vertices laid out for the leaf test in BVH primitive order:
@@ -928,11 +943,13 @@ impl Accel {
                 };
             }
         }
-        best.map(|(slot, b1, b2)| Hit {
-            t: t_best,
-            prim: self.tris[slot].prim(),
-            b1,
-            b2,
+        best.map(|(slot, b1, b2)| {
+            Hit::from_lanes(Vec4::new(
+                t_best,
+                f32::from_bits(self.tris[slot].prim()),
+                b1,
+                b2,
+            ))
         })
     }
 
