@@ -375,6 +375,27 @@ impl<'s> Renderer<'s> {
     }
 }
 
+/// Asks for the cache line of `sum` ahead of its use. A pass visits every
+/// tile before it returns to this one, so for images larger than the L2
+/// cache (256² pixels are 1.5 MiB of sums) the pixel's sum has left it: the
+/// add at the end of the sample waited on memory, about 1 % of the profile
+/// samples under the huge lamp. Fetched before the path, it arrives while
+/// the path is traced.
+#[inline(always)]
+fn prefetch(sum: &DVec3) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults, and `sum` is a valid reference.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        // A 24-byte sum may straddle two lines: ask for both ends.
+        let first = (sum as *const DVec3).cast::<i8>();
+        _mm_prefetch::<_MM_HINT_T0>(first);
+        _mm_prefetch::<_MM_HINT_T0>(first.wrapping_add(std::mem::size_of::<DVec3>() - 1));
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = sum;
+}
+
 /// One sample for every pixel of `tile`; returns the rays traced.
 #[inline]
 #[allow(clippy::too_many_arguments)]
@@ -399,6 +420,8 @@ fn render_tile(
         for tx in 0..tile.w {
             let x = tile.x0 + tx;
             let pixel = y as u64 * width + x as u64;
+            let sum_index = (ty * tile.w + tx) as usize;
+            prefetch(&tile.sum[sum_index]);
             let mut sampler = PixelSampler::new(sampler, seed, pixel, sample_index);
             // Camera group: pixel jitter 2D (2 spare slots).
             let ray = camera.ray(x, y, sampler.next_2d());
@@ -412,7 +435,7 @@ fn render_tile(
                 &mut counts,
             );
             debug_assert!(l.is_finite(), "non-finite sample {l:?} at pixel ({x}, {y})");
-            tile.sum[(ty * tile.w + tx) as usize] += l.as_dvec3();
+            tile.sum[sum_index] += l.as_dvec3();
         }
     }
     tile.samples += 1;
