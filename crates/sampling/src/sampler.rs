@@ -520,7 +520,7 @@ impl PixelSampler {
         }
         let g = self.dim.div_ceil(4);
         if self.ahead_slot(g).is_none() || self.ahead_slot(g + 1).is_none() {
-            self.compute_ahead(g);
+            self.compute_ahead::<false>(g);
         }
     }
 
@@ -546,36 +546,42 @@ impl PixelSampler {
     /// no waiting.
     #[inline(always)]
     fn fill_group(&mut self, g: u32) {
-        let k = match self.ahead_slot(g) {
-            Some(k) => k,
-            None => {
-                self.compute_ahead(g);
-                0
-            }
-        };
-        self.group = self.ahead[k as usize];
+        match self.ahead_slot(g) {
+            Some(k) => self.group = self.ahead[k as usize],
+            None => self.compute_ahead::<true>(g),
+        }
     }
 
-    /// Computes groups `g` .. `g + 4` into `ahead`: in AVX-512 or AVX2 where
-    /// the CPU has them (detected at run time; the forms give the same bits,
-    /// as the tests check), else group by group.
+    /// Computes groups `g` .. `g + 4` into `ahead`, and with `FILL` group
+    /// `g` into `group` too: in AVX-512 or AVX2 where the CPU has them
+    /// (detected at run time; the forms give the same bits, as the tests
+    /// check), else group by group.
+    ///
+    /// `FILL` stores `group` from the vector register itself. Copied back
+    /// from `ahead` instead, the 16-byte read of a 64-byte store was not
+    /// forwarded and waited for the store to reach the cache: the camera
+    /// ray, which waits on the first group, lost about 0.4 % of the render
+    /// time under the huge lamp.
     #[inline]
-    fn compute_ahead(&mut self, g: u32) {
+    fn compute_ahead<const FILL: bool>(&mut self, g: u32) {
         self.ahead_first = g;
         #[cfg(target_arch = "x86_64")]
         if g + 3 < SOBOL_GROUPS {
             if has_avx512_window() {
                 // SAFETY: the CPU has the AVX-512 subsets the window uses.
-                unsafe { self.compute_ahead_avx512(g) };
+                unsafe { self.compute_ahead_avx512::<FILL>(g) };
                 return;
             }
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2.
-                unsafe { self.compute_ahead_avx2(g) };
+                unsafe { self.compute_ahead_avx2::<FILL>(g) };
                 return;
             }
         }
         self.ahead = std::array::from_fn(|k| self.sobol_group(g + k as u32));
+        if FILL {
+            self.group = self.ahead[0];
+        }
     }
 
     /// [`PixelSampler::compute_ahead_avx2`] in AVX-512, bit for bit: the
@@ -588,7 +594,7 @@ impl PixelSampler {
     /// over independent numbers there was +3.3 %.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl")]
-    unsafe fn compute_ahead_avx512(&mut self, g: u32) {
+    unsafe fn compute_ahead_avx512<const FILL: bool>(&mut self, g: u32) {
         use std::arch::x86_64::*;
         // SAFETY: the CPU has AVX2 (implied by AVX-512F); `order` holds 16
         // i32, `ahead` 16 floats.
@@ -598,10 +604,11 @@ impl PixelSampler {
             });
             let f = _mm512_insertf32x8::<1>(_mm512_castps256_ps512(f01), f23);
             let order = _mm512_loadu_si512(window_order_at(g).as_ptr().cast());
-            _mm512_storeu_ps(
-                self.ahead.as_mut_ptr().cast::<f32>(),
-                _mm512_permutevar_ps(f, order),
-            );
+            let window = _mm512_permutevar_ps(f, order);
+            _mm512_storeu_ps(self.ahead.as_mut_ptr().cast::<f32>(), window);
+            if FILL {
+                _mm_storeu_ps(self.group.as_mut_ptr(), _mm512_castps512_ps128(window));
+            }
         }
     }
 
@@ -612,7 +619,7 @@ impl PixelSampler {
     /// straight into `ahead`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn compute_ahead_avx2(&mut self, g: u32) {
+    unsafe fn compute_ahead_avx2<const FILL: bool>(&mut self, g: u32) {
         use std::arch::x86_64::*;
         let mul64 = |a: __m256i, k: u64| {
             let b = _mm256_set1_epi64x(k as i64);
@@ -631,8 +638,12 @@ impl PixelSampler {
                 _mm256_loadu_si256(order.as_ptr().add(8).cast()),
             );
             let out = self.ahead.as_mut_ptr().cast::<f32>();
-            _mm256_storeu_ps(out, _mm256_permutevar_ps(f01, first));
+            let window01 = _mm256_permutevar_ps(f01, first);
+            _mm256_storeu_ps(out, window01);
             _mm256_storeu_ps(out.add(8), _mm256_permutevar_ps(f23, second));
+            if FILL {
+                _mm_storeu_ps(self.group.as_mut_ptr(), _mm256_castps256_ps128(window01));
+            }
         }
     }
 
@@ -803,13 +814,16 @@ mod tests {
 
     /// The vector windows (vector seeds, four groups, lane permutations)
     /// hold what the portable form computes group by group, bit for bit,
-    /// for every window start of the sequence and many samples.
+    /// for every window start of the sequence and many samples; `fills`:
+    /// the form also puts the first group in `group`, else leaves it.
     #[cfg(target_arch = "x86_64")]
-    fn check_window(compute: unsafe fn(&mut PixelSampler, u32)) {
+    fn check_window(compute: unsafe fn(&mut PixelSampler, u32), fills: bool) {
         for (seed, pixel, sample) in [(0, 0, 0), (7, 12345, 3), (u64::MAX, 1 << 40, 70_000)] {
             for step in 0..64u64 {
                 let mut s = PixelSampler::new(SamplerKind::Sobol, seed, pixel, sample + step * 977);
                 for g in 0..SOBOL_GROUPS - 3 {
+                    let before = [f32::NAN; 4];
+                    s.group = before;
                     // SAFETY: the callers check the CPU's features.
                     unsafe { compute(&mut s, g) };
                     let want: [[f32; 4]; 4] = std::array::from_fn(|k| s.sobol_group(g + k as u32));
@@ -819,6 +833,8 @@ mod tests {
                         "seed {seed}, pixel {pixel}, sample {}, groups from {g}",
                         sample + step * 977
                     );
+                    let group = if fills { want[0] } else { before };
+                    assert_eq!(s.group.map(f32::to_bits), group.map(f32::to_bits));
                 }
             }
         }
@@ -828,7 +844,8 @@ mod tests {
     #[test]
     fn avx2_window_is_the_portable_groups() {
         if std::is_x86_feature_detected!("avx2") {
-            check_window(PixelSampler::compute_ahead_avx2);
+            check_window(PixelSampler::compute_ahead_avx2::<false>, false);
+            check_window(PixelSampler::compute_ahead_avx2::<true>, true);
         }
     }
 
@@ -837,7 +854,8 @@ mod tests {
     #[test]
     fn avx512_window_is_the_portable_groups() {
         if has_avx512_window() {
-            check_window(PixelSampler::compute_ahead_avx512);
+            check_window(PixelSampler::compute_ahead_avx512::<false>, false);
+            check_window(PixelSampler::compute_ahead_avx512::<true>, true);
         }
     }
 }
