@@ -204,8 +204,30 @@ fn sobol_quad_lanes_avx2(
 #[inline]
 fn sobol_quad_points(index: u32, s: std::arch::x86_64::__m128i) -> [std::arch::x86_64::__m128i; 4] {
     use std::arch::x86_64::*;
-    debug_assert!(index < (1 << 16));
     let t = sobol_bytes();
+    let n = shuffled_indices(index, s);
+    // SAFETY (loads, stores): `rev` holds what is written; each table row
+    // is 16 bytes.
+    let mut rev = [0u32; 4];
+    unsafe { _mm_storeu_si128(rev.as_mut_ptr().cast(), n) };
+    let point = |rev: u32| unsafe {
+        _mm_xor_si128(
+            _mm_loadu_si128(t.high[(rev >> 24) as usize].as_ptr().cast()),
+            _mm_loadu_si128(t.low[((rev >> 16) & 0xff) as usize].as_ptr().cast()),
+        )
+    };
+    rev.map(point)
+}
+
+/// The four groups' shuffled, bit-reversed indices of
+/// [`sobol_quad_points`]: owen_scramble_rev(index_rev, hash(seed ^
+/// 0x79c68e4a)) in the lanes of the seeds `s`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn shuffled_indices(index: u32, s: std::arch::x86_64::__m128i) -> std::arch::x86_64::__m128i {
+    use std::arch::x86_64::*;
+    debug_assert!(index < (1 << 16));
     let c = |x: u32| _mm_set1_epi32(x as i32);
     let mul = |a: __m128i, k: u32| _mm_mullo_epi32(a, c(k));
     let xor = _mm_xor_si128;
@@ -220,18 +242,128 @@ fn sobol_quad_points(index: u32, s: std::arch::x86_64::__m128i) -> [std::arch::x
     n = _mm_add_epi32(n, h);
     n = _mm_mullo_epi32(n, _mm_or_si128(_mm_srli_epi32::<16>(h), c(1)));
     n = xor(n, mul(n, 0x0552_6c56));
-    n = xor(n, mul(n, 0x53a2_2864));
-    // SAFETY (loads, stores): `rev` holds what is written; each table row
-    // is 16 bytes.
-    let mut rev = [0u32; 4];
-    unsafe { _mm_storeu_si128(rev.as_mut_ptr().cast(), n) };
-    let point = |rev: u32| unsafe {
-        xor(
-            _mm_loadu_si128(t.high[(rev >> 24) as usize].as_ptr().cast()),
-            _mm_loadu_si128(t.low[((rev >> 16) & 0xff) as usize].as_ptr().cast()),
-        )
-    };
-    rev.map(point)
+    xor(n, mul(n, 0x53a2_2864))
+}
+
+/// [`SobolBytes`] as the bit matrices of GFNI's `gf2p8affineqb`, which
+/// multiplies every byte of a vector by the 8 × 8 matrix over GF(2) of its
+/// 64-bit lane. The tables are linear in the index bits (`HIGH[b]` is the
+/// XOR of `HIGH[1 << i]` over the bits `i` of `b`), so byte `k` of
+/// dimension `d` of a point is `H(d, k)·(top byte) ^ L(d, k)·(next byte)`.
+/// Row `r`, lane `q` holds the matrix of combination `c = 8·(r % 2) + q`,
+/// `d = c / 4`, `k = c % 4`, of `HIGH` (rows 0, 1) or `LOW` (rows 2, 3);
+/// a matrix's byte `7 − b` holds output bit `b`'s row (`gf2p8affineqb`'s
+/// order: bit `i` of that byte multiplies input bit `i`).
+#[cfg(target_arch = "x86_64")]
+#[repr(C, align(64))]
+struct SobolMatrices([[u64; 8]; 4]);
+
+/// 256 bytes, derived once from [`sobol_bytes`].
+#[cfg(target_arch = "x86_64")]
+fn sobol_matrices() -> &'static SobolMatrices {
+    static MATRICES: OnceLock<SobolMatrices> = OnceLock::new();
+    MATRICES.get_or_init(|| {
+        let t = sobol_bytes();
+        let mut m = [[0u64; 8]; 4];
+        for (part, table) in [&t.high, &t.low].into_iter().enumerate() {
+            for c in 0..16 {
+                let (d, k) = (c / 4, c % 4);
+                let mut matrix = 0u64;
+                for out_bit in 0..8 {
+                    let mut row = 0u64;
+                    for in_bit in 0..8 {
+                        let byte = table[1 << in_bit][d] >> (8 * k);
+                        row |= u64::from((byte >> out_bit) & 1) << in_bit;
+                    }
+                    matrix |= row << (8 * (7 - out_bit));
+                }
+                m[2 * part + c / 8][c % 8] = matrix;
+            }
+        }
+        SobolMatrices(m)
+    })
+}
+
+/// For `_mm512_permutexvar_epi8`: every 64-bit lane takes the top bytes of
+/// the four shuffled indices, then their second bytes.
+#[cfg(target_arch = "x86_64")]
+const INDEX_BYTES: [u8; 64] = {
+    let mut t = [0u8; 64];
+    let mut j = 0;
+    while j < 64 {
+        let q = j % 8;
+        t[j] = if q < 4 {
+            4 * q as u8 + 3
+        } else {
+            4 * (q as u8 - 4) + 2
+        };
+        j += 1;
+    }
+    t
+};
+
+/// For `_mm512_permutex2var_epi8`: byte `16·g + 4·d + k` of the points (group
+/// `g`, dimension `d`, byte `k`) is byte `g` of lane `4·(d % 2) + k` of the
+/// products of dimensions 0 and 1 (`d < 2`) or 2 and 3.
+#[cfg(target_arch = "x86_64")]
+const POINT_BYTES: [u8; 64] = {
+    let mut t = [0u8; 64];
+    let mut j = 0;
+    while j < 64 {
+        let (g, d, k) = (j / 16, (j / 4) % 4, j % 4);
+        t[j] = (8 * (4 * (d % 2) + k) + g + if d >= 2 { 64 } else { 0 }) as u8;
+        j += 1;
+    }
+    t
+};
+
+/// [`sobol_quad_points`] by GFNI, bit for bit: the four groups' points
+/// (group `g` in 128-bit lane `g`) as bit-matrix products of the indices'
+/// bytes ([`SobolMatrices`]) instead of eight table reads. One byte
+/// permutation spreads the indices' bytes, four `gf2p8affineqb` multiply
+/// them, two shifts and XORs add the two bytes' parts, and one two-source
+/// byte permutation puts the points in place: 9 instructions on registers
+/// against about 40 (scalar extracts, shifts, loads and inserts), and no
+/// memory on the chain to the point.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,gfni")]
+#[inline]
+fn sobol_quad_points_gfni(index: u32, s: std::arch::x86_64::__m128i) -> std::arch::x86_64::__m512i {
+    use std::arch::x86_64::*;
+    let m = sobol_matrices();
+    let n = shuffled_indices(index, s);
+    // SAFETY: the constants are 64 bytes each, the matrices' rows too.
+    unsafe {
+        let load = |p: *const u8| _mm512_loadu_si512(p.cast());
+        let x = _mm512_permutexvar_epi8(load(INDEX_BYTES.as_ptr()), _mm512_castsi128_si512(n));
+        let product =
+            |row: &[u64; 8]| _mm512_gf2p8affine_epi64_epi8::<0>(x, load(row.as_ptr().cast()));
+        // Bytes 0..4 of each lane: the top bytes' part, plus the second
+        // bytes' part shifted down from bytes 4..8.
+        let d01 = _mm512_xor_si512(product(&m.0[0]), _mm512_srli_epi64::<32>(product(&m.0[2])));
+        let d23 = _mm512_xor_si512(product(&m.0[1]), _mm512_srli_epi64::<32>(product(&m.0[3])));
+        _mm512_permutex2var_epi8(d01, load(POINT_BYTES.as_ptr()), d23)
+    }
+}
+
+/// [`sobol_quad_lanes_avx2`] with the points of [`sobol_quad_points_gfni`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,gfni,avx2")]
+#[inline]
+fn sobol_quad_lanes_gfni(
+    index: u32,
+    s: std::arch::x86_64::__m128i,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    let p = sobol_quad_points_gfni(index, s);
+    let (p01, p23) = (_mm512_castsi512_si256(p), _mm512_extracti64x4_epi64::<1>(p));
+    let sm = _mm256_castsi128_si256(_mm_mullo_epi32(s, _mm_set1_epi32(0x9c8f_2d3b_u32 as i32)));
+    let spread =
+        |a: i32, b: i32| _mm256_permutevar8x32_epi32(sm, _mm256_setr_epi32(a, a, a, a, b, b, b, b));
+    (
+        scramble_lanes_gfni(p01, spread(0, 1)),
+        scramble_lanes_gfni(p23, spread(2, 3)),
+    )
 }
 
 /// The bits of 0..16 reversed in four bits (a byte shuffle's lookup table).
@@ -257,6 +389,76 @@ fn scramble_lanes_avx2(
     seeds: std::arch::x86_64::__m256i,
 ) -> std::arch::x86_64::__m256 {
     use std::arch::x86_64::*;
+    let n = owen_scramble_lanes_avx2(points, seeds);
+    // reverse_bits: each byte's bits by nibble lookups, then the bytes of
+    // each lane in reverse order. `_mm256_shuffle_epi8` looks bytes up in
+    // each 128-bit half, so each table fills both halves.
+    let rev_nibble_low = both_halves(REV_NIBBLE);
+    let rev_nibble_high = both_halves(REV_NIBBLE.map(|r| r << 4));
+    let nibble = _mm256_set1_epi8(0x0f);
+    let low = _mm256_and_si256(n, nibble);
+    let high = _mm256_and_si256(_mm256_srli_epi16::<4>(n), nibble);
+    let bytes = _mm256_or_si256(
+        _mm256_shuffle_epi8(rev_nibble_high, low),
+        _mm256_shuffle_epi8(rev_nibble_low, high),
+    );
+    unit_floats_avx2(_mm256_shuffle_epi8(bytes, both_halves(BYTES_REVERSED)))
+}
+
+/// [`scramble_lanes_avx2`] with each byte's bits reversed by one GFNI
+/// bit-matrix product (the matrix that sends bit `i` to bit `7 − i`)
+/// instead of two nibble lookups.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,gfni")]
+#[inline]
+fn scramble_lanes_gfni(
+    points: std::arch::x86_64::__m256i,
+    seeds: std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    const REVERSE_BITS_OF_BYTES: u64 = 0x8040_2010_0804_0201;
+    let n = owen_scramble_lanes_avx2(points, seeds);
+    let bytes =
+        _mm256_gf2p8affine_epi64_epi8::<0>(n, _mm256_set1_epi64x(REVERSE_BITS_OF_BYTES as i64));
+    unit_floats_avx2(_mm256_shuffle_epi8(bytes, both_halves(BYTES_REVERSED)))
+}
+
+/// A 16-byte table in both 128-bit halves (`_mm256_shuffle_epi8` looks bytes
+/// up in each half).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn both_halves(t: [u8; 16]) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    // SAFETY: `t` holds the 16 bytes read.
+    _mm256_broadcastsi128_si256(unsafe { _mm_loadu_si128(t.as_ptr().cast()) })
+}
+
+/// `u32_to_f32_norm` of eight lanes: the top 23 bits as a float in [1, 2),
+/// minus one.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn unit_floats_avx2(bits: std::arch::x86_64::__m256i) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    _mm256_sub_ps(
+        _mm256_castsi256_ps(_mm256_or_si256(
+            _mm256_srli_epi32::<9>(bits),
+            _mm256_set1_epi32(0x3f80_0000),
+        )),
+        _mm256_set1_ps(1.0),
+    )
+}
+
+/// The Owen scramble of [`scramble_lanes_avx2`] (before the bit reversal).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn owen_scramble_lanes_avx2(
+    points: std::arch::x86_64::__m256i,
+    seeds: std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
     let c = |x: u32| _mm256_set1_epi32(x as i32);
     let mul = |a: __m256i, k: u32| _mm256_mullo_epi32(a, c(k));
     let xor = |a: __m256i, b: __m256i| _mm256_xor_si256(a, b);
@@ -279,32 +481,7 @@ fn scramble_lanes_avx2(
     n = _mm256_add_epi32(n, h);
     n = _mm256_mullo_epi32(n, _mm256_or_si256(_mm256_srli_epi32::<16>(h), c(1)));
     n = xor(n, mul(n, 0x0552_6c56));
-    n = xor(n, mul(n, 0x53a2_2864));
-    // reverse_bits: each byte's bits by nibble lookups, then the bytes of
-    // each lane in reverse order. `_mm256_shuffle_epi8` looks bytes up in
-    // each 128-bit half, so each table fills both halves.
-    let both_halves = |t: [u8; 16]| {
-        // SAFETY: `t` holds the 16 bytes read.
-        _mm256_broadcastsi128_si256(unsafe { _mm_loadu_si128(t.as_ptr().cast()) })
-    };
-    let rev_nibble_low = both_halves(REV_NIBBLE);
-    let rev_nibble_high = both_halves(REV_NIBBLE.map(|r| r << 4));
-    let nibble = _mm256_set1_epi8(0x0f);
-    let low = _mm256_and_si256(n, nibble);
-    let high = _mm256_and_si256(_mm256_srli_epi16::<4>(n), nibble);
-    let bytes = _mm256_or_si256(
-        _mm256_shuffle_epi8(rev_nibble_high, low),
-        _mm256_shuffle_epi8(rev_nibble_low, high),
-    );
-    let reversed = _mm256_shuffle_epi8(bytes, both_halves(BYTES_REVERSED));
-    // u32_to_f32_norm
-    _mm256_sub_ps(
-        _mm256_castsi256_ps(_mm256_or_si256(
-            _mm256_srli_epi32::<9>(reversed),
-            c(0x3f80_0000),
-        )),
-        _mm256_set1_ps(1.0),
-    )
+    xor(n, mul(n, 0x53a2_2864))
 }
 
 /// Which numbers a [`PixelSampler`] hands out.
@@ -444,7 +621,8 @@ fn window_order_at(g: u32) -> &'static [i32; 16] {
     }
 }
 
-/// Whether the CPU has what [`PixelSampler::compute_ahead_avx512`] uses.
+/// Whether the CPU has what [`PixelSampler::compute_ahead_avx512`] uses
+/// (AVX-512 F, DQ, BW, VL and VBMI, and GFNI).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 fn has_avx512_window() -> bool {
@@ -452,6 +630,8 @@ fn has_avx512_window() -> bool {
         && std::is_x86_feature_detected!("avx512dq")
         && std::is_x86_feature_detected!("avx512bw")
         && std::is_x86_feature_detected!("avx512vl")
+        && std::is_x86_feature_detected!("avx512vbmi")
+        && std::is_x86_feature_detected!("gfni")
 }
 
 /// The odd constant by which a group's index is spread over 64 bits before
@@ -584,24 +764,29 @@ impl PixelSampler {
         }
     }
 
-    /// [`PixelSampler::compute_ahead_avx2`] in AVX-512, bit for bit: the
-    /// group seeds' 64-bit products are single multiplies (AVX512DQ), and
-    /// the two vectors of groups go into one 16-lane vector, put in slot
-    /// order by one permutation and stored at once (the compiler then runs
-    /// the scramble in 512-bit lanes too). 174 instructions against the
-    /// AVX2 form's 223, and shorter chains of dependent multiplies: the
-    /// small-light box rendered 3.6 % faster on one thread, and Sobol's time
-    /// over independent numbers there was +3.3 %.
+    /// [`PixelSampler::compute_ahead_avx2`] in AVX-512 with GFNI and VBMI,
+    /// bit for bit: the group seeds' 64-bit products are single multiplies
+    /// (AVX512DQ); the points are bit-matrix products instead of table
+    /// reads ([`sobol_quad_points_gfni`]) and each byte's bits are reversed
+    /// by one more ([`scramble_lanes_gfni`]); the two vectors of groups go
+    /// into one 16-lane vector, put in slot order by one permutation and
+    /// stored at once (the compiler then runs the scramble in 512-bit lanes
+    /// too). About 125 instructions against the AVX2 form's 223 (174 with
+    /// the table reads, session 21 of wave 3), and no memory on the chain.
+    /// CPUs with AVX-512 but without GFNI or VBMI (before Ice Lake and Zen
+    /// 4) take the AVX2 form.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl,avx512vbmi,gfni")]
     unsafe fn compute_ahead_avx512<const FILL: bool>(&mut self, g: u32) {
         use std::arch::x86_64::*;
         // SAFETY: the CPU has AVX2 (implied by AVX-512F); `order` holds 16
         // i32, `ahead` 16 floats.
         unsafe {
-            let (f01, f23) = self.window_groups(g, |a, k| {
-                _mm256_mullo_epi64(a, _mm256_set1_epi64x(k as i64))
-            });
+            let (f01, f23) = self.window_groups(
+                g,
+                |a, k| _mm256_mullo_epi64(a, _mm256_set1_epi64x(k as i64)),
+                |index, seeds| sobol_quad_lanes_gfni(index, seeds),
+            );
             let f = _mm512_insertf32x8::<1>(_mm512_castps256_ps512(f01), f23);
             let order = _mm512_loadu_si512(window_order_at(g).as_ptr().cast());
             let window = _mm512_permutevar_ps(f, order);
@@ -631,7 +816,8 @@ impl PixelSampler {
         };
         // SAFETY: the CPU has AVX2; `order` holds 16 i32, `ahead` 16 floats.
         unsafe {
-            let (f01, f23) = self.window_groups(g, mul64);
+            let (f01, f23) =
+                self.window_groups(g, mul64, |index, seeds| sobol_quad_lanes_avx2(index, seeds));
             let order = window_order_at(g);
             let (first, second) = (
                 _mm256_loadu_si256(order.as_ptr().cast()),
@@ -661,6 +847,10 @@ impl PixelSampler {
         &self,
         g: u32,
         mul: impl Fn(std::arch::x86_64::__m256i, u64) -> std::arch::x86_64::__m256i,
+        lanes: impl Fn(
+            u32,
+            std::arch::x86_64::__m128i,
+        ) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256),
     ) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
         use std::arch::x86_64::*;
         const K: u64 = GROUP_KEY_STEP;
@@ -693,7 +883,7 @@ impl PixelSampler {
                 z,
                 _mm256_setr_epi32(1, 3, 5, 7, 1, 3, 5, 7),
             ));
-            sobol_quad_lanes_avx2(self.index, seeds)
+            lanes(self.index, seeds)
         }
     }
 
@@ -849,7 +1039,41 @@ mod tests {
         }
     }
 
-    /// On a CPU without AVX-512 this checks nothing; CI's machines have it.
+    /// The GFNI points are the byte tables' for every index of the
+    /// sequence, under seeds that vary with it.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn gfni_points_are_the_tables() {
+        use std::arch::x86_64::*;
+        if !has_avx512_window() {
+            return;
+        }
+        for index in 0..1u32 << 16 {
+            let seeds = [
+                index,
+                index.wrapping_mul(0x9e37_79b9),
+                !index,
+                0x5bd1_e995 ^ index,
+            ];
+            // SAFETY: the CPU has the features (checked above); `seeds`
+            // holds four u32 and `got` sixteen.
+            let (want, got) = unsafe {
+                let s = _mm_loadu_si128(seeds.as_ptr().cast());
+                let want = sobol_quad_points(index, s).map(|p| {
+                    let mut v = [0u32; 4];
+                    _mm_storeu_si128(v.as_mut_ptr().cast(), p);
+                    v
+                });
+                let mut got = [[0u32; 4]; 4];
+                _mm512_storeu_si512(got.as_mut_ptr().cast(), sobol_quad_points_gfni(index, s));
+                (want, got)
+            };
+            assert_eq!(got, want, "index {index}");
+        }
+    }
+
+    /// On a CPU without AVX-512, GFNI and VBMI this checks nothing; CI's
+    /// machines have them.
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx512_window_is_the_portable_groups() {
