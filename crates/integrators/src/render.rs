@@ -415,14 +415,24 @@ fn render_tile(
     // name the receiver, so one memo serves every path of the tile (a fresh
     // one per path cost 3 % on the default scene: it is 1 KiB).
     let mut light_memo = lumis_scene::LightMemo::new();
+    let sampler_at = |tx: u32, ty: u32| {
+        let pixel = (tile.y0 + ty) as u64 * width + (tile.x0 + tx) as u64;
+        let mut s = PixelSampler::new(sampler, seed, pixel, sample_index);
+        s.precompute_next_groups();
+        s
+    };
+    let mut next_sampler = sampler_at(0, 0);
     for ty in 0..tile.h {
         let y = tile.y0 + ty;
         for tx in 0..tile.w {
             let x = tile.x0 + tx;
-            let pixel = y as u64 * width + x as u64;
             let sum_index = (ty * tile.w + tx) as usize;
             prefetch(&tile.sum[sum_index]);
-            let mut sampler = PixelSampler::new(sampler, seed, pixel, sample_index);
+            let mut sampler = next_sampler;
+            let next = sum_index as u32 + 1;
+            if next < tile.w * tile.h {
+                next_sampler = sampler_at(next % tile.w, next / tile.w);
+            }
             // Camera group: pixel jitter 2D (2 spare slots).
             let ray = camera.ray(x, y, sampler.next_2d());
             counts.camera += 1;
