@@ -415,6 +415,11 @@ fn render_tile(
     // name the receiver, so one memo serves every path of the tile (a fresh
     // one per path cost 3 % on the default scene: it is 1 KiB).
     let mut light_memo = lumis_scene::LightMemo::new();
+    // Each pixel's sampler, with its first Sobol window, is made one pixel
+    // ahead: the window is a chain of about 70 dependent cycles that the
+    // camera ray would wait on, and made ahead it runs beside the previous
+    // pixel's path (huge lamp: 1.5–2.4 % of the render time). The numbers
+    // drawn are the same.
     let sampler_at = |tx: u32, ty: u32| {
         let pixel = (tile.y0 + ty) as u64 * width + (tile.x0 + tx) as u64;
         let mut s = PixelSampler::new(sampler, seed, pixel, sample_index);
