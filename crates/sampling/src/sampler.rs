@@ -184,14 +184,26 @@ fn sobol_quad_lanes_avx2(
 ) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
     use std::arch::x86_64::*;
     let p = sobol_quad_points(index, s);
-    // Lane seeds seed · 0x9c8f2d3b, each over its group's four lanes.
+    let (seeds01, seeds23) = lane_seeds(s);
+    (
+        scramble_lanes_avx2(_mm256_set_m128i(p[1], p[0]), seeds01),
+        scramble_lanes_avx2(_mm256_set_m128i(p[3], p[2]), seeds23),
+    )
+}
+
+/// The lane seeds seed · 0x9c8f2d3b of the four groups' seeds `s`, each
+/// over its group's four lanes: groups 0 and 1, then 2 and 3.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn lane_seeds(
+    s: std::arch::x86_64::__m128i,
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256i) {
+    use std::arch::x86_64::*;
     let sm = _mm256_castsi128_si256(_mm_mullo_epi32(s, _mm_set1_epi32(0x9c8f_2d3b_u32 as i32)));
     let spread =
         |a: i32, b: i32| _mm256_permutevar8x32_epi32(sm, _mm256_setr_epi32(a, a, a, a, b, b, b, b));
-    (
-        scramble_lanes_avx2(_mm256_set_m128i(p[1], p[0]), spread(0, 1)),
-        scramble_lanes_avx2(_mm256_set_m128i(p[3], p[2]), spread(2, 3)),
-    )
+    (spread(0, 1), spread(2, 3))
 }
 
 /// The unscrambled Sobol points of the four groups of
@@ -357,12 +369,10 @@ fn sobol_quad_lanes_gfni(
     use std::arch::x86_64::*;
     let p = sobol_quad_points_gfni(index, s);
     let (p01, p23) = (_mm512_castsi512_si256(p), _mm512_extracti64x4_epi64::<1>(p));
-    let sm = _mm256_castsi128_si256(_mm_mullo_epi32(s, _mm_set1_epi32(0x9c8f_2d3b_u32 as i32)));
-    let spread =
-        |a: i32, b: i32| _mm256_permutevar8x32_epi32(sm, _mm256_setr_epi32(a, a, a, a, b, b, b, b));
+    let (seeds01, seeds23) = lane_seeds(s);
     (
-        scramble_lanes_gfni(p01, spread(0, 1)),
-        scramble_lanes_gfni(p23, spread(2, 3)),
+        scramble_lanes_gfni(p01, seeds01),
+        scramble_lanes_gfni(p23, seeds23),
     )
 }
 
