@@ -634,7 +634,6 @@ fn window_order_at(g: u32) -> &'static [i32; 16] {
 /// Whether the CPU has what [`PixelSampler::compute_ahead_avx512`] uses
 /// (AVX-512 F, DQ, BW, VL and VBMI, and GFNI).
 #[cfg(target_arch = "x86_64")]
-#[inline]
 fn has_avx512_window() -> bool {
     std::is_x86_feature_detected!("avx512f")
         && std::is_x86_feature_detected!("avx512dq")
@@ -643,6 +642,46 @@ fn has_avx512_window() -> bool {
         && std::is_x86_feature_detected!("avx512vbmi")
         && std::is_x86_feature_detected!("gfni")
 }
+
+/// The window form this CPU runs: [`WINDOW_AVX512`], [`WINDOW_AVX2`] or
+/// [`WINDOW_PORTABLE`], detected at the first call. Asked at every window,
+/// the seven feature tests (`is_x86_feature_detected!` caches its answers,
+/// but each is a load and two branches) and the call around them were about
+/// 35 instructions a window.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn window_isa() -> u8 {
+    use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
+    static ISA: AtomicU8 = AtomicU8::new(WINDOW_UNKNOWN);
+    #[cold]
+    fn detect() -> u8 {
+        if has_avx512_window() {
+            WINDOW_AVX512
+        } else if std::is_x86_feature_detected!("avx2") {
+            WINDOW_AVX2
+        } else {
+            WINDOW_PORTABLE
+        }
+    }
+    match ISA.load(Relaxed) {
+        WINDOW_UNKNOWN => {
+            let isa = detect();
+            ISA.store(isa, Relaxed);
+            isa
+        }
+        isa => isa,
+    }
+}
+
+/// [`window_isa`]'s answers.
+#[cfg(target_arch = "x86_64")]
+const WINDOW_UNKNOWN: u8 = 0;
+#[cfg(target_arch = "x86_64")]
+const WINDOW_PORTABLE: u8 = 1;
+#[cfg(target_arch = "x86_64")]
+const WINDOW_AVX2: u8 = 2;
+#[cfg(target_arch = "x86_64")]
+const WINDOW_AVX512: u8 = 3;
 
 /// The odd constant by which a group's index is spread over 64 bits before
 /// it is mixed into the sample's key (`PixelSampler::group_seed`).
@@ -757,17 +796,29 @@ impl PixelSampler {
         self.ahead_first = g;
         #[cfg(target_arch = "x86_64")]
         if g + 3 < SOBOL_GROUPS {
-            if has_avx512_window() {
-                // SAFETY: the CPU has the AVX-512 subsets the window uses.
-                unsafe { self.compute_ahead_avx512::<FILL>(g) };
-                return;
-            }
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2.
-                unsafe { self.compute_ahead_avx2::<FILL>(g) };
-                return;
+            match window_isa() {
+                WINDOW_AVX512 => {
+                    // SAFETY: the CPU has the AVX-512 subsets and GFNI the
+                    // window uses.
+                    unsafe { self.compute_ahead_avx512::<FILL>(g) };
+                    return;
+                }
+                WINDOW_AVX2 => {
+                    // SAFETY: the CPU has AVX2.
+                    unsafe { self.compute_ahead_avx2::<FILL>(g) };
+                    return;
+                }
+                _ => {}
             }
         }
+        self.compute_ahead_portable::<FILL>(g);
+    }
+
+    /// [`PixelSampler::compute_ahead`] group by group (no vector form, or
+    /// the window reaches past the sequence). Kept out of line so that the
+    /// vector forms' dispatch needs no stack frame.
+    #[inline(never)]
+    fn compute_ahead_portable<const FILL: bool>(&mut self, g: u32) {
         self.ahead = std::array::from_fn(|k| self.sobol_group(g + k as u32));
         if FILL {
             self.group = self.ahead[0];
