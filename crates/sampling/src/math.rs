@@ -119,7 +119,7 @@ fn atan_of_ratio(lo: f32, hi: f32) -> f32 {
 }
 
 /// Arctangent of `x`, in (−π/2, π/2): Cephes' `atanf` (the polynomial of
-/// [`atan_of_ratio`]; above 1, `π/2 − atan(1/|x|)`). Within 1.9 ulps
+/// `atan_of_ratio`; above 1, `π/2 − atan(1/|x|)`). Within 1.9 ulps
 /// (`atan_and_atan2_are_within_their_bounds`); odd; ±π/2 at ±∞, NaN for NaN.
 ///
 /// ```

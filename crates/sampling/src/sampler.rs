@@ -139,9 +139,10 @@ pub fn sobol_4d_first_set(index: u32, seed: u32) -> [f32; 4] {
 /// run in the four lanes of one vector and the sixteen output lanes in two
 /// (24 scalar multiplies a group become 6 vector ones for all four, and
 /// `reverse_bits`, a dozen instructions a lane without a bit-reverse
-/// instruction, three byte shuffles a vector). The pixel sampler's groups
-/// cost about 55 instructions each this way, against about 110 two at a
-/// time with scalar shuffles and seeds. Elsewhere it is four calls of
+/// instruction, three byte shuffles a vector): about 55 instructions a
+/// group, against about 110 two at a time with scalar shuffles and seeds.
+/// (The pixel sampler's window also has a GFNI form, about 31 instructions
+/// a group with its seeds.) Elsewhere it is four calls of
 /// [`sobol_4d_first_set`]. `sobol_4d_first_set_quad_is_four_first_sets`
 /// checks it against them.
 #[inline]
@@ -643,45 +644,49 @@ fn has_avx512_window() -> bool {
         && std::is_x86_feature_detected!("gfni")
 }
 
-/// The window form this CPU runs: [`WINDOW_AVX512`], [`WINDOW_AVX2`] or
-/// [`WINDOW_PORTABLE`], detected at the first call. Asked at every window,
-/// the seven feature tests (`is_x86_feature_detected!` caches its answers,
-/// but each is a load and two branches) and the call around them were about
-/// 35 instructions a window.
+/// The form of the Sobol window a CPU runs.
 #[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn window_isa() -> u8 {
-    use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
-    static ISA: AtomicU8 = AtomicU8::new(WINDOW_UNKNOWN);
-    #[cold]
-    fn detect() -> u8 {
-        if has_avx512_window() {
-            WINDOW_AVX512
-        } else if std::is_x86_feature_detected!("avx2") {
-            WINDOW_AVX2
-        } else {
-            WINDOW_PORTABLE
-        }
-    }
-    match ISA.load(Relaxed) {
-        WINDOW_UNKNOWN => {
-            let isa = detect();
-            ISA.store(isa, Relaxed);
-            isa
-        }
-        isa => isa,
-    }
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+enum WindowIsa {
+    /// Group by group (`PixelSampler::compute_ahead_portable`).
+    Portable = 1,
+    /// `PixelSampler::compute_ahead_avx2`.
+    Avx2 = 2,
+    /// `PixelSampler::compute_ahead_avx512` (with GFNI and VBMI).
+    Avx512 = 3,
 }
 
-/// [`window_isa`]'s answers.
+/// This CPU's [`WindowIsa`], detected at the first call and kept in one
+/// byte. Asked at every window, the feature tests (six on an AVX-512 CPU:
+/// `is_x86_feature_detected!` caches its answers, but each is a load and
+/// two branches) and the call around them were about 35 instructions a
+/// window.
 #[cfg(target_arch = "x86_64")]
-const WINDOW_UNKNOWN: u8 = 0;
-#[cfg(target_arch = "x86_64")]
-const WINDOW_PORTABLE: u8 = 1;
-#[cfg(target_arch = "x86_64")]
-const WINDOW_AVX2: u8 = 2;
-#[cfg(target_arch = "x86_64")]
-const WINDOW_AVX512: u8 = 3;
+#[inline(always)]
+fn window_isa() -> WindowIsa {
+    use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
+    /// 0 until detected, then a `WindowIsa`.
+    static ISA: AtomicU8 = AtomicU8::new(0);
+    #[cold]
+    fn detect() -> WindowIsa {
+        let isa = if has_avx512_window() {
+            WindowIsa::Avx512
+        } else if std::is_x86_feature_detected!("avx2") {
+            WindowIsa::Avx2
+        } else {
+            WindowIsa::Portable
+        };
+        ISA.store(isa as u8, Relaxed);
+        isa
+    }
+    match ISA.load(Relaxed) {
+        3 => WindowIsa::Avx512,
+        2 => WindowIsa::Avx2,
+        1 => WindowIsa::Portable,
+        _ => detect(),
+    }
+}
 
 /// The odd constant by which a group's index is spread over 64 bits before
 /// it is mixed into the sample's key (`PixelSampler::group_seed`).
@@ -797,18 +802,18 @@ impl PixelSampler {
         #[cfg(target_arch = "x86_64")]
         if g + 3 < SOBOL_GROUPS {
             match window_isa() {
-                WINDOW_AVX512 => {
+                WindowIsa::Avx512 => {
                     // SAFETY: the CPU has the AVX-512 subsets and GFNI the
                     // window uses.
                     unsafe { self.compute_ahead_avx512::<FILL>(g) };
                     return;
                 }
-                WINDOW_AVX2 => {
+                WindowIsa::Avx2 => {
                     // SAFETY: the CPU has AVX2.
                     unsafe { self.compute_ahead_avx2::<FILL>(g) };
                     return;
                 }
-                _ => {}
+                WindowIsa::Portable => {}
             }
         }
         self.compute_ahead_portable::<FILL>(g);
@@ -896,8 +901,9 @@ impl PixelSampler {
 
     /// Groups `g` .. `g + 4` in dimension order, two to a vector: the four
     /// scramble seeds (`group_seed`) in four 64-bit lanes, with `mul(a, k)`
-    /// their products by `k` modulo 2^64, then [`sobol_4d_first_set_quad`]'s
-    /// lanes.
+    /// their products by `k` modulo 2^64, then the four groups' sixteen
+    /// lanes from `lanes(index, seeds)` ([`sobol_quad_lanes_avx2`] or
+    /// [`sobol_quad_lanes_gfni`]).
     ///
     /// # Safety
     /// The CPU must have AVX2. Inlined into its callers, whose target
