@@ -56,8 +56,8 @@ impl PinholeCamera {
         let s = Vec2::new(2.0 * r.x - 1.0, 1.0 - 2.0 * r.y) * self.half_extent;
         let dir = (self.forward + s.x * self.right + s.y * self.up).normalize();
         Ray {
-            origin: self.origin,
-            dir,
+            origin: self.origin.into(),
+            dir: dir.into(),
             t_max: f32::INFINITY,
         }
     }

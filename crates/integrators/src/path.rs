@@ -152,7 +152,7 @@ pub(crate) fn radiance(
     let mut prev_delta = true;
     let mut prev_pdf = 0.0f32;
     // The vertex the current ray left (for the light density of an emitter hit).
-    let mut prev_sp = ShadingPoint::at(ray.origin);
+    let mut prev_sp = ShadingPoint::at(ray.origin.into());
     let mut segment = 1u32;
 
     if params.max_depth == 0 {
@@ -168,7 +168,7 @@ pub(crate) fn radiance(
         // Same as `scene.mesh.interaction(&ray, &hit)`.
         let si = scene.mesh.interaction_with_ng(&hit, None);
         // Rays are spawned with unit directions, so t is the distance.
-        let wo = -ray.dir.normalize_or_zero();
+        let wo = -Vec3::from(ray.dir).normalize_or_zero();
         let ng = si.ng;
 
         // --- Emission reached by this ray (two-sided).
@@ -327,7 +327,7 @@ fn escaped_radiance(
     let Some(env) = &scene.environment else {
         return Vec3::ZERO;
     };
-    let wi = ray.dir.normalize_or_zero();
+    let wi = Vec3::from(ray.dir).normalize_or_zero();
     let weight = match params.kind {
         IntegratorKind::Bsdf => 1.0,
         _ if prev_delta => 1.0,
