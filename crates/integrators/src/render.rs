@@ -419,14 +419,17 @@ fn render_tile(
     // ahead: the window is a chain of about 70 dependent cycles that the
     // camera ray would wait on, and made ahead it runs beside the previous
     // pixel's path (huge lamp: 1.5–2.4 % of the render time). The numbers
-    // drawn are the same.
-    let sampler_at = |tx: u32, ty: u32| {
+    // drawn are the same. The window is computed in place: computed into a
+    // new sampler that was then moved, it was read back in 8- and 16-byte
+    // pieces of its 64-byte store, which the CPU does not forward (1 % of
+    // the huge lamp's profile).
+    let make_sampler = |s: &mut PixelSampler, tx: u32, ty: u32| {
         let pixel = (tile.y0 + ty) as u64 * width + (tile.x0 + tx) as u64;
-        let mut s = PixelSampler::new(sampler, seed, pixel, sample_index);
+        *s = PixelSampler::new(sampler, seed, pixel, sample_index);
         s.precompute_next_groups();
-        s
     };
-    let mut next_sampler = sampler_at(0, 0);
+    let mut next_sampler = PixelSampler::new(sampler, seed, 0, 0);
+    make_sampler(&mut next_sampler, 0, 0);
     for ty in 0..tile.h {
         let y = tile.y0 + ty;
         for tx in 0..tile.w {
@@ -436,7 +439,7 @@ fn render_tile(
             let mut sampler = next_sampler;
             let next = sum_index as u32 + 1;
             if next < tile.w * tile.h {
-                next_sampler = sampler_at(next % tile.w, next / tile.w);
+                make_sampler(&mut next_sampler, next % tile.w, next / tile.w);
             }
             // Camera group: pixel jitter 2D (2 spare slots).
             let ray = camera.ray(x, y, sampler.next_2d());
