@@ -22,7 +22,7 @@
 //! }
 //! ```
 
-use glam::{BVec4A, Vec3, Vec4};
+use glam::{BVec4A, Vec3, Vec4, Vec4Swizzles};
 
 /// Four `Vec3`s, lane `i` of `x`, `y`, `z` holding the coordinates of the
 /// `i`-th.
@@ -65,6 +65,18 @@ impl Vec3x4 {
     pub fn to_array(self) -> [Vec3; 4] {
         let (x, y, z) = (self.x.to_array(), self.y.to_array(), self.z.to_array());
         std::array::from_fn(|i| Vec3::new(x[i], y[i], z[i]))
+    }
+
+    /// Lane `i` takes lane `i + 1`'s vector, lane 3 lane 0's: the ends of
+    /// the edges of a polygon whose vertices are in the lanes.
+    #[inline]
+    #[must_use]
+    pub fn next_lanes(self) -> Self {
+        Self {
+            x: self.x.yzwx(),
+            y: self.y.yzwx(),
+            z: self.z.yzwx(),
+        }
     }
 
     /// `Vec3::dot` per lane.

@@ -78,7 +78,12 @@ fn lambert_edge(a: Vec3, b: Vec3, n: Vec3) -> (f32, f32) {
 /// under a lamp larger than the scene.
 #[inline]
 fn lambert_edges4(a: [Vec3; 4], b: [Vec3; 4], n: Vec3) -> [(f32, f32); 4] {
-    let (a, b) = (Vec3x4::from_array(a), Vec3x4::from_array(b));
+    lambert_edges_lanes(Vec3x4::from_array(a), Vec3x4::from_array(b), n)
+}
+
+/// [`lambert_edges4`] of edges already in lanes.
+#[inline]
+fn lambert_edges_lanes(a: Vec3x4, b: Vec3x4, n: Vec3) -> [(f32, f32); 4] {
     let theta = angle_between4(a, b).to_array();
     let n_dot_gamma = Vec3x4::splat(n)
         .dot(a.cross(b).normalize_or_zero())
@@ -270,8 +275,17 @@ impl CosineSectors {
     #[inline]
     #[must_use]
     pub fn new_quad(q: [Vec3; 4], p: Vec3, n: Vec3) -> Option<CosineSectors> {
-        let d = q.map(|x| (x - p).normalize_or_zero());
-        Self::of_polygon([d[0], d[1], d[2], d[3], Vec3::ZERO], 4, n)
+        // `of_polygon` of the four unit directions, bit for bit, with the
+        // directions made in lanes and the edges' ends as a lane rotation:
+        // made one by one, the directions were stored as 12-byte vectors
+        // and read back into lanes, which the CPU does not forward from
+        // those stores (1.5 % of the huge lamp's profile).
+        let a = (Vec3x4::from_array(q) - Vec3x4::splat(p)).normalize_or_zero();
+        let edges4 = lambert_edges_lanes(a, a.next_lanes(), n);
+        let d = a.to_array();
+        let mut edges = [(0.0, 0.0); MAX_EDGES];
+        edges[..4].copy_from_slice(&edges4);
+        Self::of_edges([d[0], d[1], d[2], d[3], Vec3::ZERO], 4, edges)
     }
 
     /// [`CosineSectors::new_clipped`] of the convex planar quadrilateral `q`
