@@ -79,6 +79,18 @@ impl Vec3x4 {
         }
     }
 
+    /// The ends of a triangle's edges from its vertices in lanes
+    /// `(a, b, c, a)`: `(b, c, a, b)`.
+    #[inline]
+    #[must_use]
+    pub fn next_in_triangle(self) -> Self {
+        Self {
+            x: self.x.yzxy(),
+            y: self.y.yzxy(),
+            z: self.z.yzxy(),
+        }
+    }
+
     /// `Vec3::dot` per lane.
     #[inline]
     #[must_use]

@@ -34,7 +34,7 @@
 use glam::{Vec2, Vec3};
 
 use crate::lanes::Vec3x4;
-use crate::spherical_triangle::{angle_between, angle_between4};
+use crate::spherical_triangle::{angle_between, angle_between4, directions_in_lanes};
 
 /// Projected solid angle Φ = ∫ cos θ dω of triangle `v` seen from `p` about
 /// the unit normal `n` (module docs), for a triangle wholly on the side `n`
@@ -51,9 +51,8 @@ use crate::spherical_triangle::{angle_between, angle_between4};
 #[inline]
 #[must_use]
 pub fn projected_solid_angle(v: [Vec3; 3], p: Vec3, n: Vec3) -> f32 {
-    let d = v.map(|x| (x - p).normalize_or_zero());
     // The fourth lane is spare.
-    let edges = lambert_edges4([d[0], d[1], d[2], d[0]], [d[1], d[2], d[0], d[1]], n);
+    let edges = triangle_lambert_edges(directions_in_lanes(v, p), n);
     let mut sum = 0.0f32;
     for &(theta, n_dot_gamma) in &edges[..3] {
         sum += theta * n_dot_gamma;
@@ -79,6 +78,16 @@ fn lambert_edge(a: Vec3, b: Vec3, n: Vec3) -> (f32, f32) {
 #[inline]
 fn lambert_edges4(a: [Vec3; 4], b: [Vec3; 4], n: Vec3) -> [(f32, f32); 4] {
     lambert_edges_lanes(Vec3x4::from_array(a), Vec3x4::from_array(b), n)
+}
+
+/// [`lambert_edges4`] of a triangle's edges `a → b`, `b → c`, `c → a`
+/// from its unit vertex directions in lanes `(a, b, c, a)`
+/// ([`directions_in_lanes`]); the fourth lane is spare. In lanes from the
+/// start: directions made one by one were stored as 12-byte vectors and
+/// read back into lanes, which the CPU does not forward from those stores.
+#[inline]
+fn triangle_lambert_edges(d: Vec3x4, n: Vec3) -> [(f32, f32); 4] {
+    lambert_edges_lanes(d, d.next_in_triangle(), n)
 }
 
 /// [`lambert_edges4`] of edges already in lanes.
@@ -207,19 +216,24 @@ impl CosineSectors {
     #[inline]
     #[must_use]
     pub fn new(v: [Vec3; 3], p: Vec3, n: Vec3) -> Option<CosineSectors> {
-        let d = v.map(|x| (x - p).normalize_or_zero());
-        Self::of_polygon([d[0], d[1], d[2], Vec3::ZERO, Vec3::ZERO], 3, n)
+        // `of_polygon` of the three unit directions, bit for bit, in lanes
+        // (see `triangle_lambert_edges`).
+        let d = directions_in_lanes(v, p);
+        let e = triangle_lambert_edges(d, n);
+        let [a, b, c, _] = d.to_array();
+        let none = (0.0, 0.0);
+        Self::of_edges([a, b, c, Vec3::ZERO, Vec3::ZERO], 3, [e[0], e[1], e[2], none, none])
     }
 
     /// [`CosineSectors::new`] of two triangles `va`, `vb` about the same
-    /// normal `n`, bit for bit, sharing what they have in common: a vertex
-    /// of `vb` at the bits of one of `va` takes that vertex's direction (a
-    /// quad lamp's two triangles share a diagonal: 4 normalisations instead
-    /// of 6), and each triangle's three edges take one four-lane Lambert
-    /// computation. An edge of `vb` along one of `va` gets its Lambert term
-    /// (θ, n·γ) bit for bit, n·γ negated when it runs the other way: a·b,
-    /// |a ± b| and |a × b| do not change when a and b trade places, a × b
-    /// only its sign.
+    /// normal `n` (a quad lamp's two halves), bit for bit. Each triangle's
+    /// directions and edges take one computation in four lanes.
+    ///
+    /// It used to share what the two have in common (the directions of a
+    /// vertex at the same bits: a quad's diagonal, 4 normalisations instead
+    /// of 6). In lanes there is nothing left to share: each triangle's
+    /// three normalisations are one, and what `new` computes for the shared
+    /// vertex has the same bits anyway.
     #[inline]
     #[must_use]
     pub fn new_pair(
@@ -228,28 +242,7 @@ impl CosineSectors {
         p: Vec3,
         n: Vec3,
     ) -> (Option<CosineSectors>, Option<CosineSectors>) {
-        let bits = |x: Vec3| x.to_array().map(f32::to_bits);
-        let (ka, kb) = (va.map(bits), vb.map(bits));
-        let da = va.map(|x| (x - p).normalize_or_zero());
-        // Per vertex of vb: the vertex of va at the same bits, if any.
-        let same = kb.map(|k| ka.iter().position(|&q| q == k));
-        let db: [Vec3; 3] = std::array::from_fn(|j| {
-            same[j].map_or_else(|| (vb[j] - p).normalize_or_zero(), |i| da[i])
-        });
-        // Each triangle's three edges in the lanes of one `lambert_edges4`
-        // (the fourth is spare). An edge of `vb` along one of `va` comes out
-        // with the same bits, or n·γ negated when it runs the other way.
-        let edges = |d: [Vec3; 3]| {
-            let e = lambert_edges4([d[0], d[1], d[2], d[0]], [d[1], d[2], d[0], d[1]], n);
-            [e[0], e[1], e[2]]
-        };
-        let (ea, eb) = (edges(da), edges(db));
-        let pad = |e: [(f32, f32); 3]| [e[0], e[1], e[2], (0.0, 0.0), (0.0, 0.0)];
-        let dirs = |d: [Vec3; 3]| [d[0], d[1], d[2], Vec3::ZERO, Vec3::ZERO];
-        (
-            Self::of_edges(dirs(da), 3, pad(ea)),
-            Self::of_edges(dirs(db), 3, pad(eb)),
-        )
+        (Self::new(va, p, n), Self::new(vb, p, n))
     }
 
     /// The sectors of the convex planar quadrilateral `q` (vertices in

@@ -258,7 +258,7 @@ spherical_triangle_routines!(
 /// The unit directions from `p` to the vertices of `v` in lanes 0 to 2 (3
 /// repeats 0), as `unit_directions` computes them.
 #[inline(always)]
-fn directions_in_lanes(v: [Vec3; 3], p: Vec3) -> Vec3x4 {
+pub(crate) fn directions_in_lanes(v: [Vec3; 3], p: Vec3) -> Vec3x4 {
     Vec3x4::from_array([v[0] - p, v[1] - p, v[2] - p, v[0] - p]).normalize_or_zero()
 }
 
@@ -267,13 +267,7 @@ fn directions_in_lanes(v: [Vec3; 3], p: Vec3) -> Vec3x4 {
 /// `None` when one is zero, as `directions_and_normals` decides.
 #[inline(always)]
 fn great_circle_normals_in_lanes(d: Vec3x4) -> Option<Vec3x4> {
-    // (a, b, c, a) rotated to (b, c, a, b).
-    let next = Vec3x4 {
-        x: d.x.yzxy(),
-        y: d.y.yzxy(),
-        z: d.z.yzxy(),
-    };
-    let n = d.cross(next);
+    let n = d.cross(d.next_in_triangle());
     (!n.length_squared().cmpeq(Vec4::ZERO).any()).then_some(n)
 }
 
