@@ -67,16 +67,41 @@ pub enum LightEntry {
     Environment,
 }
 
-/// A light sample of any kind, with the probability of choosing its entry.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum AnyLightSample {
-    /// A point on an emissive triangle (radiance not yet filled in); its
-    /// `pdf` does NOT include `select`.
-    Triangle { sample: LightSample, select: f32 },
-    /// A punctual light (a Dirac delta: no density beyond `select`).
-    Punctual { sample: PunctualSample, select: f32 },
-    /// A direction of the environment; `pdf` does NOT include `select`.
-    Environment { sample: EnvSample, select: f32 },
+/// A punctual light's sample as a [`LightSample`], its density the
+/// probability `select` of choosing its entry (a Dirac delta has no other).
+#[inline]
+fn punctual_light_sample(sample: PunctualSample, select: f32) -> LightSample {
+    LightSample {
+        wi: sample.wi,
+        dist: sample.dist,
+        p: sample.p,
+        p_error: Vec3::ZERO,
+        n: Vec3::ZERO,
+        radiance: sample.radiance,
+        pdf: select,
+        is_delta: true,
+        light: u32::MAX,
+        prim: u32::MAX,
+    }
+}
+
+/// An environment direction's sample as a [`LightSample`] from the
+/// receiver `p`, its density including the probability `select` of
+/// choosing the environment.
+#[inline]
+fn environment_light_sample(sample: EnvSample, select: f32, p: Vec3) -> LightSample {
+    LightSample {
+        wi: sample.wi,
+        dist: f32::INFINITY,
+        p: p + sample.wi,
+        p_error: Vec3::ZERO,
+        n: Vec3::ZERO,
+        radiance: sample.radiance,
+        pdf: sample.pdf * select,
+        is_delta: false,
+        light: u32::MAX,
+        prim: u32::MAX,
+    }
 }
 
 /// Share of the top-level choice kept proportional to power under spatial
@@ -325,6 +350,15 @@ impl LightSelector {
 
     /// Draw a light sample from the point `sp` (see the module docs for the
     /// numbers); `memo` is the receiver's (see `lumis_lights::LightMemo`).
+    /// The sample's `pdf` includes the probability of its entry; a
+    /// triangle's `radiance` is not filled in ([`crate::Scene::sample_light`]
+    /// does that).
+    ///
+    /// Every kind comes back as one [`LightSample`]. An enum of the three
+    /// kinds' samples, converted by the caller, was read back from memory
+    /// in pieces that straddled the stores that wrote it (the variants lay
+    /// their fields out differently), which the CPU does not forward: about
+    /// 1 % of every scene's profile, on the light sample's critical path.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn sample(
@@ -338,19 +372,24 @@ impl LightSelector {
         u_light: Vec2,
         u_point: Vec2,
         memo: &mut LightMemo,
-    ) -> Option<AnyLightSample> {
+    ) -> Option<LightSample> {
         let (entry, select) = self.select(opts, sp, u_light, u_point)?;
         match entry {
-            LightEntry::Triangles => triangles
-                .sample(opts, mesh, sp, u_light, u_point, memo)
-                .map(|sample| AnyLightSample::Triangle { sample, select }),
+            LightEntry::Triangles => {
+                triangles
+                    .sample(opts, mesh, sp, u_light, u_point, memo)
+                    .map(|mut sample| {
+                        sample.pdf *= select;
+                        sample
+                    })
+            }
             LightEntry::Punctual(k) => punctual
                 .get(k as usize)?
                 .sample(sp.p)
-                .map(|sample| AnyLightSample::Punctual { sample, select }),
+                .map(|sample| punctual_light_sample(sample, select)),
             LightEntry::Environment => environment?
                 .sample(u_point)
-                .map(|sample| AnyLightSample::Environment { sample, select }),
+                .map(|sample| environment_light_sample(sample, select, sp.p)),
         }
     }
 }

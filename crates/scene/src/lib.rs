@@ -56,7 +56,7 @@ pub mod punctual_light;
 mod shading;
 pub mod texture;
 
-pub use all_lights::{AnyLightSample, LightEntry, LightSelector, POWER_SHARE};
+pub use all_lights::{LightEntry, LightSelector, POWER_SHARE};
 pub use camera::Camera;
 pub use environment::{EnvSample, Environment};
 pub use envmap::{EnvOptions, EnvSource};
@@ -363,7 +363,7 @@ impl Scene {
         u_pt: glam::Vec2,
         memo: &mut LightMemo,
     ) -> Option<LightSample> {
-        let any = self.light_selector.sample(
+        let mut sample = self.light_selector.sample(
             &self.lights,
             opts,
             &self.mesh,
@@ -374,39 +374,10 @@ impl Scene {
             u_pt,
             memo,
         )?;
-        Some(match any {
-            AnyLightSample::Triangle { mut sample, select } => {
-                if sample.prim != u32::MAX {
-                    sample.radiance = self.emission_at(sample.prim, sample.p);
-                }
-                sample.pdf *= select;
-                sample
-            }
-            AnyLightSample::Punctual { sample, select } => LightSample {
-                wi: sample.wi,
-                dist: sample.dist,
-                p: sample.p,
-                p_error: Vec3::ZERO,
-                n: Vec3::ZERO,
-                radiance: sample.radiance,
-                pdf: select,
-                is_delta: true,
-                light: u32::MAX,
-                prim: u32::MAX,
-            },
-            AnyLightSample::Environment { sample, select } => LightSample {
-                wi: sample.wi,
-                dist: f32::INFINITY,
-                p: sp.p + sample.wi,
-                p_error: Vec3::ZERO,
-                n: Vec3::ZERO,
-                radiance: sample.radiance,
-                pdf: sample.pdf * select,
-                is_delta: false,
-                light: u32::MAX,
-                prim: u32::MAX,
-            },
-        })
+        if sample.prim != u32::MAX {
+            sample.radiance = self.emission_at(sample.prim, sample.p);
+        }
+        Some(sample)
     }
 
     /// Emitted radiance of triangle `prim` at the point `p` on it (for light
