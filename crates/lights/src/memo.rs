@@ -41,26 +41,45 @@
 use glam::{Vec3, Vec4};
 use lumis_sampling::projected_triangle::CosineSectors;
 
-/// Receiver key: the bits of a point and a direction.
-type PointKey = [u32; 6];
-
-#[inline(always)]
-fn point_key(p: Vec3, n: Vec3) -> PointKey {
-    [
-        p.x.to_bits(),
-        p.y.to_bits(),
-        p.z.to_bits(),
-        n.x.to_bits(),
-        n.y.to_bits(),
-        n.z.to_bits(),
-    ]
+/// A slot's key: an id (0 marks an empty slot; what the id names differs
+/// per table) and the bits of the receiver's point and direction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Key {
+    id: u64,
+    p: [u32; 3],
+    n: [u32; 3],
 }
 
-/// Key of the sectors of triangle light `light` seen from `p` about `n`,
-/// whole or `clipped` (`light + 1`: 0 marks an empty slot).
+impl Key {
+    /// The key of `id` seen from (`p`, `n`); `id` ≠ 0.
+    #[inline(always)]
+    fn new(id: u64, p: Vec3, n: Vec3) -> Key {
+        Key {
+            id,
+            p: p.to_array().map(f32::to_bits),
+            n: n.to_array().map(f32::to_bits),
+        }
+    }
+
+    /// Whether this is [`Key::new`]`(id, p, n)`, compared against `p` and
+    /// `n` where they are, in registers. A key built on the stack and
+    /// compared as memory was read back in 16-byte pieces that straddled
+    /// the 4- and 8-byte stores that built it, which the CPU does not
+    /// forward: the memo's lookups were about 1 % of the lamp scenes'
+    /// profiles.
+    #[inline(always)]
+    fn is(&self, id: u64, p: Vec3, n: Vec3) -> bool {
+        let diff = |k: [u32; 3], v: Vec3| {
+            (k[0] ^ v.x.to_bits()) | (k[1] ^ v.y.to_bits()) | (k[2] ^ v.z.to_bits())
+        };
+        (self.id ^ id) | u64::from(diff(self.p, p) | diff(self.n, n)) == 0
+    }
+}
+
+/// Id of the sectors of triangle light `light`, whole or `clipped`.
 #[inline(always)]
-fn sector_key(light: u32, p: Vec3, n: Vec3, clipped: bool) -> (u32, PointKey, bool) {
-    (light.wrapping_add(1), point_key(p, n), clipped)
+fn sector_id(light: u32, clipped: bool) -> u64 {
+    (u64::from(light) + 1) << 1 | u64::from(clipped)
 }
 
 /// Slot of those sectors: a quad's two triangles (by light index), each
@@ -81,23 +100,22 @@ const SECTOR_SLOTS: usize = 4;
 /// Kept results of one receiver's light queries (module docs).
 #[derive(Clone, Debug)]
 pub struct LightMemo {
-    /// `(left child + 1, receiver)`: 0 marks an empty slot.
-    bvh_key: [(u32, PointKey); BVH_SLOTS],
+    /// Id: the left child + 1.
+    bvh_key: [Key; BVH_SLOTS],
     bvh_value: [(f32, f32); BVH_SLOTS],
-    /// `(node + 1, receiver)`: 0 marks an empty slot.
-    four_key: [(u32, PointKey); BVH_SLOTS],
+    /// Id: the node + 1.
+    four_key: [Key; BVH_SLOTS],
     four_value: [Vec4; BVH_SLOTS],
-    /// `(light + 1, receiver's p and the normal, clipped)`: 0 marks an
-    /// empty slot.
-    sector_key: [(u32, PointKey, bool); SECTOR_SLOTS],
+    /// Id: [`sector_id`]; the direction is the sectors' normal.
+    sector_key: [Key; SECTOR_SLOTS],
     sector_value: [Option<CosineSectors>; SECTOR_SLOTS],
-    /// `(light + 1, receiver's p and ns)`: 0 marks an empty slot.
-    cosine_key: [(u32, PointKey); COSINE_SLOTS],
+    /// Id: the light + 1; the direction is the receiver's `ns`.
+    cosine_key: [Key; COSINE_SLOTS],
     /// Whether that light is cosine-sampled from there: the hemisphere's
     /// normal and whether its sectors are clipped.
     cosine_value: [Option<(Vec3, bool)>; COSINE_SLOTS],
-    /// `(node + 1, receiver's p and ns)`: 0 marks an empty slot.
-    quad_key: [(u32, PointKey); QUAD_SLOTS],
+    /// Id: the node + 1; the direction is the receiver's `ns`.
+    quad_key: [Key; QUAD_SLOTS],
     /// Whether that quad is sampled whole from there: the hemisphere's
     /// normal and the quad's sectors.
     quad_value: [Option<(Vec3, CosineSectors)>; QUAD_SLOTS],
@@ -121,15 +139,15 @@ impl LightMemo {
     #[inline]
     pub fn new() -> LightMemo {
         LightMemo {
-            bvh_key: [(0, [0; 6]); BVH_SLOTS],
+            bvh_key: [Key::default(); BVH_SLOTS],
             bvh_value: [(0.0, 0.0); BVH_SLOTS],
-            four_key: [(0, [0; 6]); BVH_SLOTS],
+            four_key: [Key::default(); BVH_SLOTS],
             four_value: [Vec4::ZERO; BVH_SLOTS],
-            sector_key: [(0, [0; 6], false); SECTOR_SLOTS],
+            sector_key: [Key::default(); SECTOR_SLOTS],
             sector_value: [None; SECTOR_SLOTS],
-            cosine_key: [(0, [0; 6]); COSINE_SLOTS],
+            cosine_key: [Key::default(); COSINE_SLOTS],
             cosine_value: [None; COSINE_SLOTS],
-            quad_key: [(0, [0; 6]); QUAD_SLOTS],
+            quad_key: [Key::default(); QUAD_SLOTS],
             quad_value: [None; QUAD_SLOTS],
         }
     }
@@ -144,14 +162,16 @@ impl LightMemo {
         n: Vec3,
     ) -> Option<(f32, f32)> {
         let slot = l % BVH_SLOTS;
-        (self.bvh_key[slot] == (l as u32 + 1, point_key(p, n))).then(|| self.bvh_value[slot])
+        self.bvh_key[slot]
+            .is(l as u64 + 1, p, n)
+            .then(|| self.bvh_value[slot])
     }
 
     /// Keeps `value` as those importances.
     #[inline]
     pub(crate) fn keep_child_importances(&mut self, l: usize, p: Vec3, n: Vec3, value: (f32, f32)) {
         let slot = l % BVH_SLOTS;
-        self.bvh_key[slot] = (l as u32 + 1, point_key(p, n));
+        self.bvh_key[slot] = Key::new(l as u64 + 1, p, n);
         self.bvh_value[slot] = value;
     }
 
@@ -160,14 +180,16 @@ impl LightMemo {
     #[inline]
     pub(crate) fn cached_grandchild_importances(&self, i: usize, p: Vec3, n: Vec3) -> Option<Vec4> {
         let slot = i % BVH_SLOTS;
-        (self.four_key[slot] == (i as u32 + 1, point_key(p, n))).then(|| self.four_value[slot])
+        self.four_key[slot]
+            .is(i as u64 + 1, p, n)
+            .then(|| self.four_value[slot])
     }
 
     /// Keeps `value` as those importances.
     #[inline]
     pub(crate) fn keep_grandchild_importances(&mut self, i: usize, p: Vec3, n: Vec3, value: Vec4) {
         let slot = i % BVH_SLOTS;
-        self.four_key[slot] = (i as u32 + 1, point_key(p, n));
+        self.four_key[slot] = Key::new(i as u64 + 1, p, n);
         self.four_value[slot] = value;
     }
 
@@ -183,13 +205,10 @@ impl LightMemo {
         clipped: bool,
         compute: impl FnOnce() -> Option<CosineSectors>,
     ) -> Option<&CosineSectors> {
-        let (key, slot) = (
-            sector_key(light, p, n, clipped),
-            sector_slot(light, clipped),
-        );
-        if key.0 == 0 || self.sector_key[slot] != key {
+        let (id, slot) = (sector_id(light, clipped), sector_slot(light, clipped));
+        if !self.sector_key[slot].is(id, p, n) {
             self.sector_value[slot] = compute();
-            self.sector_key[slot] = key;
+            self.sector_key[slot] = Key::new(id, p, n);
         }
         self.sector_value[slot].as_ref()
     }
@@ -205,9 +224,10 @@ impl LightMemo {
         p: Vec3,
         ns: Vec3,
     ) -> Option<Option<(Vec3, bool)>> {
-        let key = (light.wrapping_add(1), point_key(p, ns));
         let slot = light as usize % COSINE_SLOTS;
-        (key.0 != 0 && self.cosine_key[slot] == key).then(|| self.cosine_value[slot])
+        self.cosine_key[slot]
+            .is(u64::from(light) + 1, p, ns)
+            .then(|| self.cosine_value[slot])
     }
 
     /// Keeps `value` as that decision.
@@ -220,7 +240,7 @@ impl LightMemo {
         value: Option<(Vec3, bool)>,
     ) {
         let slot = light as usize % COSINE_SLOTS;
-        self.cosine_key[slot] = (light.wrapping_add(1), point_key(p, ns));
+        self.cosine_key[slot] = Key::new(u64::from(light) + 1, p, ns);
         self.cosine_value[slot] = value;
     }
 
@@ -236,11 +256,10 @@ impl LightMemo {
         ns: Vec3,
         compute: impl FnOnce() -> Option<(Vec3, CosineSectors)>,
     ) -> Option<&(Vec3, CosineSectors)> {
-        let key = (node.wrapping_add(1), point_key(p, ns));
-        let slot = node as usize % QUAD_SLOTS;
-        if key.0 == 0 || self.quad_key[slot] != key {
+        let (id, slot) = (u64::from(node) + 1, node as usize % QUAD_SLOTS);
+        if !self.quad_key[slot].is(id, p, ns) {
             self.quad_value[slot] = compute();
-            self.quad_key[slot] = key;
+            self.quad_key[slot] = Key::new(id, p, ns);
         }
         self.quad_value[slot].as_ref()
     }
@@ -259,18 +278,15 @@ impl LightMemo {
         n: Vec3,
         compute: impl FnOnce() -> (Option<CosineSectors>, Option<CosineSectors>),
     ) {
-        let (ka, kb) = (sector_key(la, p, n, false), sector_key(lb, p, n, false));
+        let (ia, ib) = (sector_id(la, false), sector_id(lb, false));
         let (sa, sb) = (sector_slot(la, false), sector_slot(lb, false));
-        if ka.0 == 0 || kb.0 == 0 {
-            return;
-        }
-        if self.sector_key[sa] == ka && self.sector_key[sb] == kb {
+        if self.sector_key[sa].is(ia, p, n) && self.sector_key[sb].is(ib, p, n) {
             return;
         }
         let (a, b) = compute();
-        self.sector_key[sa] = ka;
+        self.sector_key[sa] = Key::new(ia, p, n);
         self.sector_value[sa] = a;
-        self.sector_key[sb] = kb;
+        self.sector_key[sb] = Key::new(ib, p, n);
         self.sector_value[sb] = b;
     }
 }
