@@ -290,3 +290,35 @@ impl LightMemo {
         self.sector_value[sb] = b;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `Key::is` is the equality of `Key::new`'s keys: true for the same
+    /// id and bits, false when any one bit of the id, the point or the
+    /// direction differs (−0 and +0 included: keys are bits, not values).
+    #[test]
+    fn key_is_equality_of_bits() {
+        let (p, n) = (Vec3::new(0.5, -2.0, 3.25), Vec3::new(0.0, 0.6, -0.8));
+        let key = Key::new(7, p, n);
+        assert!(key.is(7, p, n));
+        assert_eq!(key, Key::new(7, p, n));
+        for bit in 0..64 {
+            assert!(!key.is(7 ^ (1 << bit), p, n), "id bit {bit}");
+        }
+        let flip = |v: Vec3, axis: usize, bit: u32| {
+            let mut a = v.to_array();
+            a[axis] = f32::from_bits(a[axis].to_bits() ^ (1 << bit));
+            Vec3::from_array(a)
+        };
+        for axis in 0..3 {
+            for bit in 0..32 {
+                assert!(!key.is(7, flip(p, axis, bit), n), "p[{axis}] bit {bit}");
+                assert!(!key.is(7, p, flip(n, axis, bit)), "n[{axis}] bit {bit}");
+            }
+        }
+        // An empty slot matches no id a table uses (all are ≥ 1).
+        assert!(!Key::default().is(1, Vec3::ZERO, Vec3::ZERO));
+    }
+}
