@@ -1275,7 +1275,7 @@ impl LightBvh {
                 return Some((light, pmf * q));
             }
             if node.four {
-                let (grandchildren, decision) = self.four_way(i, p, n, memo);
+                let (grandchildren, decision) = (self.grandchildren(i), self.four_way(i, p, n, memo));
                 let decision = decision?;
                 let (k, _) = decision.choose(uc as f64);
                 truncatable |= decision.opens_truncation(pmf, k);
@@ -1411,7 +1411,7 @@ impl LightBvh {
                 });
             }
             if node.four {
-                let (grandchildren, decision) = self.four_way(i, p, n, memo);
+                let (grandchildren, decision) = (self.grandchildren(i), self.four_way(i, p, n, memo));
                 let decision = decision?;
                 reusing &=
                     pmf as f64 * decision.smallest_positive() as f64 >= REUSE_MIN_PROBABILITY;
@@ -1505,7 +1505,7 @@ impl LightBvh {
                 };
             }
             if node.four {
-                let (grandchildren, decision) = self.four_way(i, p, n, memo);
+                let (grandchildren, decision) = (self.grandchildren(i), self.four_way(i, p, n, memo));
                 let Some(decision) = decision else {
                     return Selected::Light(0.0);
                 };
@@ -1697,24 +1697,29 @@ impl LightBvh {
     }
 
     /// The four grandchildren of a node that decides four ways, in
-    /// [`FourWay`]'s order, and the decision among them for the receiver
-    /// (`p`, `n`) by their bounds' importances (through `memo`); `None`
-    /// when none has a positive importance there.
-    #[inline]
-    fn four_way(
-        &self,
-        i: usize,
-        p: Vec3,
-        n: Vec3,
-        memo: &mut LightMemo,
-    ) -> ([usize; 4], Option<FourWay>) {
+    /// [`FourWay`]'s order.
+    #[inline(always)]
+    fn grandchildren(&self, i: usize) -> [usize; 4] {
         let (l, r) = (i + 1, self.nodes[i].child_or_light as usize);
-        let grandchildren = [
+        [
             l + 1,
             self.nodes[l].child_or_light as usize,
             r + 1,
             self.nodes[r].child_or_light as usize,
-        ];
+        ]
+    }
+
+    /// The decision among the four [`LightBvh::grandchildren`] of node `i`
+    /// for the receiver (`p`, `n`) by their bounds' importances (through
+    /// `memo`); `None` when none has a positive importance there.
+    ///
+    /// The grandchildren are not returned with it: this function is not
+    /// inlined, and the caller's 16-byte read of the returned array
+    /// straddled the 8-byte stores that wrote it, a failed store-to-load
+    /// forward (about 1 % of the Veach and 300-light profiles).
+    #[inline]
+    fn four_way(&self, i: usize, p: Vec3, n: Vec3, memo: &mut LightMemo) -> Option<FourWay> {
+        let (l, r) = (i + 1, self.nodes[i].child_or_light as usize);
         let imp = match memo.cached_grandchild_importances(i, p, n) {
             Some(v) => v,
             None => {
@@ -1723,7 +1728,7 @@ impl LightBvh {
                 v
             }
         };
-        (grandchildren, FourWay::new(imp))
+        FourWay::new(imp)
     }
 
     /// Importances of the children `l`, `r` of an interior node: their
