@@ -566,6 +566,12 @@ impl TriangleMesh {
     /// cross product, a square root and a division per hit. `ng = None`
     /// computes it. (The BVH no longer caches normals: reading a cached one
     /// cost a cache miss per hit, and 12 bytes per triangle.)
+    // `inline(always)`, with `interaction_at_impl`: out of line, it wrote
+    // the interaction through memory, each `Vec3` as 8 + 4 bytes, and the
+    // path loop read some back as 4 + 8, which the CPU does not forward
+    // from those stores. Inlined into the path loop: small-light box and
+    // huge lamp -2.8 % and -2.2 % time (one thread, fastest of 12).
+    #[inline(always)]
     pub fn interaction_with_ng(&self, hit: &Hit, ng: Option<Vec3>) -> SurfaceInteraction {
         let b1 = hit.b1.clamp(0.0, 1.0);
         let b2 = hit.b2.clamp(0.0, 1.0);
@@ -573,7 +579,7 @@ impl TriangleMesh {
         self.interaction_at_impl(hit.prim, b, ng)
     }
 
-    #[inline]
+    #[inline(always)]
     fn interaction_at_impl(&self, prim: u32, b: Vec3, ng: Option<Vec3>) -> SurfaceInteraction {
         let [i0, i1, i2] = self.triangles[prim as usize];
         let v = self.vertices_a(prim);
