@@ -95,7 +95,7 @@ impl RawObvhs {
     pub fn count_hits(&self, rays: &[Ray]) -> usize {
         rays.iter()
             .filter(|r| {
-                let ray = obvhs::ray::Ray::new_inf(r.origin.into(), r.dir.into());
+                let ray = obvhs::ray::Ray::new_inf(r.origin, r.dir);
                 let mut hit = obvhs::ray::RayHit::none();
                 self.bvh
                     .ray_traverse(ray, &mut hit, |r, id| self.tris[id].intersect(r))
@@ -106,7 +106,7 @@ impl RawObvhs {
     pub fn count_occluded(&self, rays: &[Ray]) -> usize {
         rays.iter()
             .filter(|r| {
-                let ray = obvhs::ray::Ray::new_inf(r.origin.into(), r.dir.into());
+                let ray = obvhs::ray::Ray::new_inf(r.origin, r.dir);
                 !self
                     .bvh
                     .ray_traverse_miss(ray, |r, id| self.tris[id].intersect(r))

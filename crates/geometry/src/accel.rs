@@ -122,9 +122,9 @@ impl PreparedRay {
         if !ray.is_valid() {
             return None;
         }
-        let o = Vec3A::from(ray.origin);
+        let o = ray.origin;
         // `+ 0.0` turns −0 into +0 so the octant and the reciprocal's sign agree.
-        let dir = Vec3A::from(ray.dir) + Vec3A::ZERO;
+        let dir = ray.dir + Vec3A::ZERO;
         let a = dir.abs();
         // The axes (kx, ky, kz) and the direction and origin in that order,
         // by a lane shuffle rather than three indexed reads each.

@@ -308,7 +308,7 @@ fn watertight_harness_rejects_moller_trumbore() {
     let m = watertight_misses(
         &mesh,
         |r| {
-            let ob = ObRay::new_inf(r.origin.into(), r.dir.into());
+            let ob = ObRay::new_inf(r.origin, r.dir);
             tris.iter().any(|t| t.intersect(&ob).is_finite())
         },
         11,

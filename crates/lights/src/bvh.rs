@@ -1275,7 +1275,8 @@ impl LightBvh {
                 return Some((light, pmf * q));
             }
             if node.four {
-                let (grandchildren, decision) = (self.grandchildren(i), self.four_way(i, p, n, memo));
+                let (grandchildren, decision) =
+                    (self.grandchildren(i), self.four_way(i, p, n, memo));
                 let decision = decision?;
                 let (k, _) = decision.choose(uc as f64);
                 truncatable |= decision.opens_truncation(pmf, k);
@@ -1411,7 +1412,8 @@ impl LightBvh {
                 });
             }
             if node.four {
-                let (grandchildren, decision) = (self.grandchildren(i), self.four_way(i, p, n, memo));
+                let (grandchildren, decision) =
+                    (self.grandchildren(i), self.four_way(i, p, n, memo));
                 let decision = decision?;
                 reusing &=
                     pmf as f64 * decision.smallest_positive() as f64 >= REUSE_MIN_PROBABILITY;
@@ -1505,7 +1507,8 @@ impl LightBvh {
                 };
             }
             if node.four {
-                let (grandchildren, decision) = (self.grandchildren(i), self.four_way(i, p, n, memo));
+                let (grandchildren, decision) =
+                    (self.grandchildren(i), self.four_way(i, p, n, memo));
                 let Some(decision) = decision else {
                     return Selected::Light(0.0);
                 };

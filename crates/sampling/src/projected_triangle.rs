@@ -222,7 +222,11 @@ impl CosineSectors {
         let e = triangle_lambert_edges(d, n);
         let [a, b, c, _] = d.to_array();
         let none = (0.0, 0.0);
-        Self::of_edges([a, b, c, Vec3::ZERO, Vec3::ZERO], 3, [e[0], e[1], e[2], none, none])
+        Self::of_edges(
+            [a, b, c, Vec3::ZERO, Vec3::ZERO],
+            3,
+            [e[0], e[1], e[2], none, none],
+        )
     }
 
     /// [`CosineSectors::new`] of two triangles `va`, `vb` about the same

@@ -375,14 +375,12 @@ impl LightSelector {
     ) -> Option<LightSample> {
         let (entry, select) = self.select(opts, sp, u_light, u_point)?;
         match entry {
-            LightEntry::Triangles => {
-                triangles
-                    .sample(opts, mesh, sp, u_light, u_point, memo)
-                    .map(|mut sample| {
-                        sample.pdf *= select;
-                        sample
-                    })
-            }
+            LightEntry::Triangles => triangles
+                .sample(opts, mesh, sp, u_light, u_point, memo)
+                .map(|mut sample| {
+                    sample.pdf *= select;
+                    sample
+                }),
             LightEntry::Punctual(k) => punctual
                 .get(k as usize)?
                 .sample(sp.p)
