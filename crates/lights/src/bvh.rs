@@ -1781,15 +1781,17 @@ impl LightBvh {
                         let (la, lb) = (nl.child_or_light, nr.child_or_light);
                         let (side_a, side_b) = (a.seen_from(p, n), b.seen_from(p, n));
                         // Both wholly above one plane and large: their
-                        // sectors built together (a quad's shared diagonal
-                        // once, `CosineSectors::new_pair`), bit for bit
-                        // those `importance` would build.
+                        // sectors built together, those `importance` would
+                        // build.
                         if let (Some((ua, true)), Some((ub, true))) = (side_a, side_b)
                             && ua.to_array().map(f32::to_bits) == ub.to_array().map(f32::to_bits)
                             && sa.min(sb) >= crate::COSINE_MIN_ANGULAR_SIZE_WHOLE
                         {
                             memo.prefill_sector_pair(la, lb, p, ua, || {
-                                CosineSectors::new_pair(a.v, b.v, p, ua)
+                                (
+                                    CosineSectors::new(a.v, p, ua),
+                                    CosineSectors::new(b.v, p, ua),
+                                )
                             });
                         }
                         // The triangles' sectors go through the memo too.

@@ -57,12 +57,14 @@ fn polygon_lights(c: &mut Criterion) {
             })
         });
     });
-    group.bench_function("cosine_sectors_pair", |b| {
+    group.bench_function("cosine_sectors_halves", |b| {
         b.iter(|| {
             cases.iter().fold(0.0, |acc, k| {
                 let q = black_box(k.quad);
-                let (a, b) =
-                    CosineSectors::new_pair([q[0], q[1], q[2]], [q[0], q[2], q[3]], k.p, n);
+                let (a, b) = (
+                    CosineSectors::new([q[0], q[1], q[2]], k.p, n),
+                    CosineSectors::new([q[0], q[2], q[3]], k.p, n),
+                );
                 acc + a.map_or(0.0, |s| s.phi) + b.map_or(0.0, |s| s.phi)
             })
         });

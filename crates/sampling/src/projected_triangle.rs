@@ -229,26 +229,6 @@ impl CosineSectors {
         )
     }
 
-    /// [`CosineSectors::new`] of two triangles `va`, `vb` about the same
-    /// normal `n` (a quad lamp's two halves), bit for bit. Each triangle's
-    /// directions and edges take one computation in four lanes.
-    ///
-    /// It used to share what the two have in common (the directions of a
-    /// vertex at the same bits: a quad's diagonal, 4 normalisations instead
-    /// of 6). In lanes there is nothing left to share: each triangle's
-    /// three normalisations are one, and what `new` computes for the shared
-    /// vertex has the same bits anyway.
-    #[inline]
-    #[must_use]
-    pub fn new_pair(
-        va: [Vec3; 3],
-        vb: [Vec3; 3],
-        p: Vec3,
-        n: Vec3,
-    ) -> (Option<CosineSectors>, Option<CosineSectors>) {
-        (Self::new(va, p, n), Self::new(vb, p, n))
-    }
-
     /// The sectors of the convex planar quadrilateral `q` (vertices in
     /// order around it) seen from `p` about the unit normal `n`, for a quad
     /// wholly on the side `n` points to; `None` when Φ is 0 or not finite.
@@ -800,41 +780,45 @@ mod tests {
         check([z, Vec3::X, z, Vec3::Y], [Vec3::X, z, z, Vec3::Y], Vec3::Z);
     }
 
-    /// `new_pair` is `new` of each triangle bit for bit: a quad's two
-    /// triangles (both windings of the shared diagonal, and one triangle
-    /// re-rotated), triangles sharing one vertex or none, and the same
-    /// triangle twice, from random receivers above them.
+    /// The lane forms `new` and `new_quad` give, bit for bit, what the
+    /// polygon form gives from directions normalised one by one (the form
+    /// they replaced), for triangles and quads from random receivers
+    /// above them.
     #[test]
-    fn new_pair_is_new_of_each() {
+    fn lane_forms_are_the_polygon_form() {
         let mut rng = crate::rng::Pcg32::new(3, 9);
         let mut v3 = |s: f32| (rng.next_3d() - Vec3::splat(0.5)) * s;
-        let mut compared = 0;
-        for _ in 0..2000 {
+        let dirs = |v: &[Vec3], p: Vec3| -> [Vec3; MAX_EDGES] {
+            std::array::from_fn(|i| {
+                v.get(i)
+                    .map_or(Vec3::ZERO, |&x| (x - p).normalize_or_zero())
+            })
+        };
+        let mut nonempty = 0;
+        for _ in 0..4000 {
             let h = Vec3::new(0.0, 0.0, 0.3 + v3(1.0).x.abs());
             let q = [v3(8.0) + h, v3(8.0) + h, v3(8.0) + h, v3(8.0) + h];
             let p = v3(3.0) * Vec3::new(1.0, 1.0, 0.1);
-            let pairs = [
-                ([q[0], q[1], q[2]], [q[0], q[2], q[3]]),
-                ([q[0], q[1], q[2]], [q[2], q[0], q[3]]),
-                ([q[0], q[1], q[2]], [q[0], q[3], q[2]]),
-                ([q[0], q[1], q[2]], [q[3], q[2], q[1]]),
-                ([q[0], q[1], q[2]], [q[0], q[3], q[1] + Vec3::X]),
-                ([q[0], q[1], q[2]], [q[3], q[1] + Vec3::Y, q[2] + Vec3::X]),
-                ([q[0], q[1], q[2]], [q[1], q[2], q[0]]),
-            ];
-            for (va, vb) in pairs {
-                let (a, b) = CosineSectors::new_pair(va, vb, p, Vec3::Z);
-                let (ra, rb) = (
-                    CosineSectors::new(va, p, Vec3::Z),
-                    CosineSectors::new(vb, p, Vec3::Z),
-                );
-                // Bits, not ==: a NaN or a signed zero would pass or fail ==.
-                assert_eq!(format!("{a:?}"), format!("{ra:?}"));
-                assert_eq!(format!("{b:?}"), format!("{rb:?}"));
-                compared += a.is_some() as u32 + b.is_some() as u32;
-            }
+            let n = Vec3::Z;
+            let tri = [q[0], q[1], q[2]];
+            let got = CosineSectors::new(tri, p, n);
+            let d = dirs(&tri, p);
+            let want = CosineSectors::of_polygon(d, 3, n);
+            // Bits, not ==: a NaN or a signed zero would pass or fail ==.
+            assert_eq!(format!("{got:?}"), format!("{want:?}"));
+            nonempty += got.is_some() as u32;
+            let edges = lambert_edges4([d[0], d[1], d[2], d[0]], [d[1], d[2], d[0], d[1]], n);
+            let sum: f32 = edges[..3].iter().fold(0.0, |s, &(t, g)| s + t * g);
+            let phi = (0.5 * sum.abs()).min(std::f32::consts::PI);
+            assert_eq!(projected_solid_angle(tri, p, n).to_bits(), phi.to_bits());
+            // A convex quad: the triangle and a point past its long side.
+            let quad = [q[0], q[1], q[2], q[0] + q[2] - q[1]];
+            let got = CosineSectors::new_quad(quad, p, n);
+            let want = CosineSectors::of_polygon(dirs(&quad, p), 4, n);
+            assert_eq!(format!("{got:?}"), format!("{want:?}"));
+            nonempty += got.is_some() as u32;
         }
-        assert!(compared > 10_000, "{compared}");
+        assert!(nonempty > 6000, "{nonempty}");
     }
 
     /// Φ against a Monte Carlo estimate of ∫ cos over the triangle.
