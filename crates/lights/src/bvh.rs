@@ -1780,21 +1780,7 @@ impl LightBvh {
                     if sa.max(sb) >= crate::MIN_SPHERICAL_ANGULAR_SIZE {
                         let (la, lb) = (nl.child_or_light, nr.child_or_light);
                         let (side_a, side_b) = (a.seen_from(p, n), b.seen_from(p, n));
-                        // Both wholly above one plane and large: their
-                        // sectors built together, those `importance` would
-                        // build.
-                        if let (Some((ua, true)), Some((ub, true))) = (side_a, side_b)
-                            && ua.to_array().map(f32::to_bits) == ub.to_array().map(f32::to_bits)
-                            && sa.min(sb) >= crate::COSINE_MIN_ANGULAR_SIZE_WHOLE
-                        {
-                            memo.prefill_sector_pair(la, lb, p, ua, || {
-                                (
-                                    CosineSectors::new(a.v, p, ua),
-                                    CosineSectors::new(b.v, p, ua),
-                                )
-                            });
-                        }
-                        // The triangles' sectors go through the memo too.
+                        // The triangles' sectors go through the memo.
                         let el = a.importance(la, sa, side_a, p, memo);
                         let er = b.importance(lb, sb, side_b, p, memo);
                         if el > 0.0 && er > 0.0 {

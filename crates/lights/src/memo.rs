@@ -263,32 +263,6 @@ impl LightMemo {
         }
         self.quad_value[slot].as_ref()
     }
-
-    /// Makes the memo hold the whole-triangle sectors of lights `la` and
-    /// `lb` seen from `p` about the unit normal `n` (as [`LightMemo::sectors`]
-    /// with `clipped` false would compute them), computing both by
-    /// `compute` when either is missing. When the two share a slot the
-    /// second wins, and the first is computed again when asked for.
-    #[inline]
-    pub(crate) fn prefill_sector_pair(
-        &mut self,
-        la: u32,
-        lb: u32,
-        p: Vec3,
-        n: Vec3,
-        compute: impl FnOnce() -> (Option<CosineSectors>, Option<CosineSectors>),
-    ) {
-        let (ia, ib) = (sector_id(la, false), sector_id(lb, false));
-        let (sa, sb) = (sector_slot(la, false), sector_slot(lb, false));
-        if self.sector_key[sa].is(ia, p, n) && self.sector_key[sb].is(ib, p, n) {
-            return;
-        }
-        let (a, b) = compute();
-        self.sector_key[sa] = Key::new(ia, p, n);
-        self.sector_value[sa] = a;
-        self.sector_key[sb] = Key::new(ib, p, n);
-        self.sector_value[sb] = b;
-    }
 }
 
 #[cfg(test)]
