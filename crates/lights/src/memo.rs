@@ -12,7 +12,7 @@
 //! light sampling 40 % of an MIS render, triangle importances and sectors
 //! more than half of that).
 //!
-//! The memo holds the results of three pure functions of the receiver, keyed
+//! The memo holds the results of four pure functions of the receiver, keyed
 //! by every input they read except the light sampler itself, so a result
 //! from the memo is bit for bit the one a recomputation would give:
 //! - the importances of two sibling children of the light BVH
