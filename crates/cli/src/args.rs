@@ -38,7 +38,8 @@ Budgets (at most one; every budget ends on a whole pass of one sample per pixel)
   --time SECONDS        stop after the pass during which the time ran out
   --ray-budget R        stop once rays cast (camera + extension + shadow) reach R per pixel on average
 
-Ctrl-C finishes the current pass, writes the image of the passes completed so
+Passes run in chunks of up to about a second (the first pass alone). Ctrl-C
+finishes the chunk in progress, writes the image of the passes completed so
 far and exits with status 130; a second Ctrl-C aborts at once.
 
 Examples:

@@ -87,14 +87,16 @@ struct Stats {
 }
 
 /// Installs the Ctrl-C handler (once per process): the first press asks the
-/// render loop to stop after the current pass, the second exits at once.
+/// render loop to stop after the chunk of passes in progress (at most about
+/// a second of them, `lumis_integrators::render_passes`), the second exits
+/// at once.
 fn install_interrupt_handler(quiet: bool) {
     let r = ctrlc::set_handler(move || {
         if INTERRUPTS.fetch_add(1, Ordering::SeqCst) == 0 {
             INTERRUPTED.store(true, Ordering::SeqCst);
             if !quiet {
                 eprintln!(
-                    "\ninterrupt: finishing the current pass, then writing the image (Ctrl-C again to abort)"
+                    "\ninterrupt: finishing the passes in progress, then writing the image (Ctrl-C again to abort)"
                 );
             }
         } else {
@@ -353,9 +355,9 @@ pub fn run(a: &RenderArgs) -> Result<Outcome> {
     }
 
     let pb = progress_bar(a.quiet);
-    // `stop` is the renderer's cancel flag. It is raised only between passes
-    // (from the progress callback), so the first Ctrl-C lets the pass in
-    // progress finish instead of leaving some tiles a sample ahead.
+    // `stop` is the renderer's cancel flag. It is raised only between chunks
+    // of passes (from the progress callback), so the first Ctrl-C lets the
+    // passes in progress finish instead of leaving some tiles a sample ahead.
     let stop = AtomicBool::new(false);
     // Without a terminal (scripts, tests) one line says the first pass is
     // done: a ready signal for whoever waits to interrupt the render.

@@ -109,7 +109,8 @@ struct Tile {
     sum: Vec<DVec3>,
 }
 
-/// Status reported after every pass of [`render`].
+/// Status reported after every chunk of passes of [`render`] (the first
+/// pass is a chunk of its own; see [`render`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Progress {
     /// Passes so far.
@@ -283,12 +284,26 @@ impl<'s> Renderer<'s> {
     /// `lumis merge` average them. Rendering the same index twice is the
     /// caller's mistake (the two samples would be identical).
     pub fn render_pass_index(&mut self, pass: u64, cancel: &AtomicBool) -> bool {
-        self.pass(Some(pass), cancel)
+        self.pass(Some(&[pass]), cancel)
     }
 
-    /// One pass: sample `index` of every pixel, or each tile's next sample
-    /// (`tile.samples`) when `index` is `None`.
-    fn pass(&mut self, index: Option<u64>, cancel: &AtomicBool) -> bool {
+    /// Renders the passes `indices` (distinct, and distinct from those
+    /// rendered before) in one parallel sweep: each tile renders them all,
+    /// in the order given, before the next tile starts. The sums are those
+    /// of [`Renderer::render_pass_index`] called for each index in turn, bit
+    /// for bit (every pixel adds its samples in the same order), but the
+    /// threads meet once for the lot instead of once per pass, and a tile's
+    /// passes run while its data (the scene nodes its rays visit, its film)
+    /// are in the cache. Once `cancel` is set, tiles not yet started are
+    /// skipped (a started tile renders all of `indices`). Returns whether
+    /// every tile rendered them.
+    pub fn render_pass_indices(&mut self, indices: &[u64], cancel: &AtomicBool) -> bool {
+        self.pass(Some(indices), cancel)
+    }
+
+    /// Passes `indices` (each tile in turn renders them all, in order), or
+    /// one pass of each tile's next sample (`tile.samples`) when `None`.
+    fn pass(&mut self, indices: Option<&[u64]>, cancel: &AtomicBool) -> bool {
         let start = Instant::now();
         let scene = self.scene;
         let camera = &self.camera;
@@ -304,17 +319,20 @@ impl<'s> Renderer<'s> {
                     if cancel.load(Ordering::Relaxed) {
                         return (RayCounts::default(), false);
                     }
-                    let sample_index = index.unwrap_or(tile.samples as u64);
-                    let counts = render_tile(
-                        scene,
-                        camera,
-                        params,
-                        width,
-                        seed,
-                        sampler,
-                        sample_index,
-                        tile,
-                    );
+                    let mut counts = RayCounts::default();
+                    let next = [tile.samples as u64];
+                    for &sample_index in indices.unwrap_or(&next) {
+                        counts += render_tile(
+                            scene,
+                            camera,
+                            params,
+                            width,
+                            seed,
+                            sampler,
+                            sample_index,
+                            tile,
+                        );
+                    }
                     (counts, true)
                 })
                 .reduce(
@@ -323,7 +341,7 @@ impl<'s> Renderer<'s> {
                 )
         });
         self.counts += counts;
-        self.passes += 1;
+        self.passes += indices.map_or(1, |i| i.len() as u32);
         self.elapsed += start.elapsed();
         complete
     }
@@ -461,10 +479,16 @@ fn render_tile(
 }
 
 /// Renders `scene` until `budget` is met or `cancel` is set, calling
-/// `progress` after every pass. Both are checked between passes, so the
-/// result always holds whole passes: a render cancelled (from the callback
-/// or another thread) after n passes is exactly the n-pass render. A cancel
-/// during a pass takes effect when that pass ends
+/// `progress` after every chunk of passes. The passes are rendered in
+/// chunks, each in one parallel sweep over the tiles
+/// ([`Renderer::render_pass_indices`]): the first pass alone, then as many
+/// as fit in about a quarter of a second and in what the passes so far say
+/// is left of the budget (an spp budget exactly; half the estimate for time
+/// and ray budgets, so that their last passes still go one by one). The
+/// budget and `cancel` are checked between chunks, so the result always
+/// holds whole passes: a render cancelled (from the callback or another
+/// thread) after n passes is exactly the n-pass render. A cancel during a
+/// chunk takes effect when that chunk ends
 /// ([`Renderer::render_pass_cancellable`] stops between tiles instead).
 ///
 /// ```no_run
@@ -508,6 +532,7 @@ pub fn render_passes(
     let mut renderer = Renderer::new(scene, *settings)?;
     let pixels = settings.width as f64 * settings.height as f64;
     let mut cancelled = false;
+    let mut chunk = Vec::new();
     loop {
         let (done, _) = budget_status(budget, &renderer, pixels);
         if done {
@@ -517,12 +542,20 @@ pub fn render_passes(
             cancelled = true;
             break;
         }
-        let Some(index) = indices.next() else {
+        chunk.clear();
+        let len = chunk_len(
+            budget,
+            renderer.passes(),
+            renderer.elapsed().as_secs_f64(),
+            renderer.counts().total() as f64 / pixels,
+        );
+        chunk.extend(indices.by_ref().take(len));
+        if chunk.is_empty() {
             break;
-        };
+        }
         // Not `cancel`: a pass cut between tiles would leave some pixels a
         // sample ahead (timing-dependent images, not the n-pass render).
-        let complete = renderer.render_pass_index(index, &AtomicBool::new(false));
+        let complete = renderer.render_pass_indices(&chunk, &AtomicBool::new(false));
         let (_, fraction) = budget_status(budget, &renderer, pixels);
         progress(&Progress {
             passes: renderer.passes(),
@@ -545,6 +578,42 @@ pub fn render_passes(
         cancelled,
         settings: *settings,
     })
+}
+
+/// The estimated wall time of one chunk of passes that [`render_passes`]
+/// aims at, at most: a Ctrl-C or a cancel waits for the chunk in progress,
+/// and progress is reported after each chunk.
+const CHUNK_SECONDS: f64 = 1.0;
+
+/// How many passes [`render_passes`] renders next in one parallel sweep
+/// ([`Renderer::render_pass_indices`]), after `passes` passes that took
+/// `seconds` and cast `rays_per_pixel` rays per pixel on average.
+///
+/// Meeting once per pass cost the threads their wait for each other and
+/// every tile a cold cache: 1–5 % of a 2-thread render of 256², 64 spp
+/// (interleaved runs, wave 3 session 24).
+/// So the passes go in chunks. The first pass goes alone (it times a pass
+/// and reports early). After it, a chunk is what is left of an spp budget,
+/// or half of what the passes so far say is left of a time or ray budget
+/// (so a chunk ends before the budget unless a pass takes twice the
+/// average time or rays, and the last passes go one by one, as before),
+/// and at most [`CHUNK_SECONDS`] of passes. The image never depends on the
+/// chunks: a pixel adds its samples in pass order whatever they are.
+fn chunk_len(budget: Budget, passes: u32, seconds: f64, rays_per_pixel: f64) -> usize {
+    if passes == 0 {
+        return 1;
+    }
+    let per_pass = |x: f64| x / passes as f64;
+    // Half the passes that `left` leaves room for at `each` a pass (0 for
+    // NaN and negatives; the cast saturates).
+    let half_of = |left: f64, each: f64| (0.5 * left / each).max(0.0) as u64;
+    let by_budget = match budget {
+        Budget::Spp(n) => n.saturating_sub(passes) as u64,
+        Budget::Time(d) => half_of(d.as_secs_f64() - seconds, per_pass(seconds)),
+        Budget::RayBudget(target) => half_of(target - rays_per_pixel, per_pass(rays_per_pixel)),
+    };
+    let by_time = (CHUNK_SECONDS / per_pass(seconds)).max(0.0) as u64;
+    by_budget.min(by_time).clamp(1, 1 << 16) as usize
 }
 
 /// Whether the budget is met after the passes so far, and the fraction done.
@@ -579,5 +648,59 @@ fn budget_status(budget: Budget, r: &Renderer<'_>, pixels: f64) -> (bool, f64) {
             };
             (passes >= 1 && met, f.clamp(0.0, 1.0))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{CHUNK_SECONDS, chunk_len};
+    use crate::settings::Budget;
+    use std::time::Duration;
+
+    #[test]
+    fn the_first_pass_goes_alone() {
+        for budget in [
+            Budget::Spp(64),
+            Budget::Time(Duration::from_secs(60)),
+            Budget::RayBudget(1e6),
+        ] {
+            assert_eq!(chunk_len(budget, 0, 0.0, 0.0), 1, "{budget:?}");
+        }
+    }
+
+    #[test]
+    fn an_spp_budget_takes_what_is_left_up_to_the_chunk_time() {
+        // 10 ms a pass: the rest of the budget fits in a chunk.
+        assert_eq!(chunk_len(Budget::Spp(64), 1, 0.01, 5.0), 63);
+        assert_eq!(chunk_len(Budget::Spp(64), 60, 0.6, 300.0), 4);
+        // 100 ms a pass: CHUNK_SECONDS of passes.
+        let cap = (CHUNK_SECONDS / 0.1) as usize;
+        assert_eq!(chunk_len(Budget::Spp(64), 1, 0.1, 5.0), cap);
+        // Slower than the chunk time: one by one, never none.
+        assert_eq!(chunk_len(Budget::Spp(64), 1, 2.0 * CHUNK_SECONDS, 5.0), 1);
+        assert_eq!(chunk_len(Budget::Spp(64), 64, 0.64, 5.0), 1);
+        // A pass that took no measurable time: the cap, not an overflow.
+        assert_eq!(chunk_len(Budget::Spp(u32::MAX), 1, 0.0, 5.0), 1 << 16);
+    }
+
+    #[test]
+    fn time_and_ray_budgets_take_half_of_what_is_left() {
+        let time = |s: u64| Budget::Time(Duration::from_secs(s));
+        // 1 ms a pass, 1 s left: half of it, 500 passes.
+        assert_eq!(chunk_len(time(2), 1000, 1.0, 0.0), 500);
+        // 100 ms a pass, 250 ms left: 1 (half of 2.5, rounded down).
+        let budget = Budget::Time(Duration::from_millis(1250));
+        assert_eq!(chunk_len(budget, 10, 1.0, 0.0), 1);
+        // Past the budget (the caller stops before asking): still 1.
+        assert_eq!(chunk_len(time(1), 200, 2.0, 0.0), 1);
+        // 10 rays per pixel a pass, 80 left: 4.
+        assert_eq!(chunk_len(Budget::RayBudget(100.0), 2, 0.0, 20.0), 4);
+        assert_eq!(chunk_len(Budget::RayBudget(25.0), 2, 0.0, 20.0), 1);
+        assert_eq!(chunk_len(Budget::RayBudget(f64::NAN), 2, 0.0, 20.0), 1);
+        // The chunk time caps them too.
+        assert_eq!(
+            chunk_len(Budget::RayBudget(1e9), 1, 0.1, 20.0),
+            (CHUNK_SECONDS / 0.1) as usize
+        );
     }
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
 
 use common::*;
@@ -131,9 +131,11 @@ fn spp_budget_counts_and_progress() {
         let r = render(&scene, &s, Budget::Spp(3), &cancel, |p| calls.push(*p)).unwrap();
         assert_eq!((r.spp, r.passes), (3, 3));
         assert!(!r.cancelled);
-        assert_eq!(calls.len(), 3);
-        assert_eq!(calls[2].fraction, 1.0);
-        assert_eq!(calls[2].counts, r.counts);
+        // The first pass alone, then the other two in one chunk.
+        assert_eq!(calls.iter().map(|p| p.passes).collect::<Vec<_>>(), [1, 3]);
+        assert!(calls[0].fraction > 0.0 && calls[0].fraction < 1.0);
+        assert_eq!(calls[1].fraction, 1.0);
+        assert_eq!(calls[1].counts, r.counts);
         assert_eq!(r.counts.camera, 3 * 400);
         // max_depth 5: at most 4 extension rays per camera ray, and
         // one shadow ray per non-delta vertex for NEE/MIS.
@@ -187,23 +189,29 @@ fn time_budget_renders_at_least_one_pass() {
     let s = settings(IntegratorKind::Nee, 16, 8, 2);
     let r = render(&scene, &s, Budget::Time(Duration::ZERO), &cancel, |_| {}).unwrap();
     assert_eq!(r.passes, 1);
-    // A budget far away renders pass after pass (no clock read by the test:
-    // stopped from the progress callback after the third).
+    // A budget far away renders chunk after chunk of passes (no clock read
+    // by the test: stopped from the progress callback at its second report).
     let stop = AtomicBool::new(false);
+    let (reports, at_stop) = (AtomicU32::new(0), AtomicU32::new(0));
     let r = render(
         &scene,
         &s,
         Budget::Time(Duration::from_secs(3600)),
         &stop,
         |p| {
-            if p.passes == 3 {
+            if reports.fetch_add(1, Ordering::Relaxed) == 1 {
+                at_stop.store(p.passes, Ordering::Relaxed);
                 stop.store(true, Ordering::Relaxed);
             }
         },
     )
     .unwrap();
-    assert_eq!((r.passes, r.spp), (3, 3));
-    assert_eq!(r.image, render_spp(&scene, s, 3));
+    let n = at_stop.into_inner();
+    assert_eq!(reports.into_inner(), 2);
+    // The first pass went alone, the second report closed a chunk of more.
+    assert!(n > 2, "{n} passes at the second report");
+    assert_eq!((r.passes, r.spp), (n, n));
+    assert_eq!(r.image, render_spp(&scene, s, n));
 }
 
 #[test]
@@ -211,14 +219,17 @@ fn cancel_stops_the_render() {
     let scene = cornell(Cornell::SmallLight { half: 0.2 });
     let cancel = AtomicBool::new(false);
     let s = settings(IntegratorKind::Mis, 16, 8, 2);
-    let r = render(&scene, &s, Budget::Spp(1_000_000), &cancel, |p| {
-        if p.passes == 2 {
+    let reports = AtomicU32::new(0);
+    let r = render(&scene, &s, Budget::Spp(1_000_000), &cancel, |_| {
+        if reports.fetch_add(1, Ordering::Relaxed) == 1 {
             cancel.store(true, Ordering::Relaxed);
         }
     })
     .unwrap();
     assert!(r.cancelled);
-    assert_eq!((r.passes, r.spp), (2, 2));
+    assert_eq!(reports.into_inner(), 2);
+    assert!(r.passes > 1 && r.passes < 1_000_000);
+    assert_eq!(r.spp, r.passes);
     assert_finite(&r.image, "cancelled render");
     let set = AtomicBool::new(true);
     let r = render(&scene, &s, Budget::Spp(5), &set, |_| {}).unwrap();

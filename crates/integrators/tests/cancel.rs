@@ -54,23 +54,40 @@ fn cancel_from_another_thread_mid_pass_keeps_whole_passes() {
     }
 }
 
-/// Cancelling from the progress callback after pass n gives the n-pass render.
+/// Cancelling from the progress callback after n passes gives the n-pass
+/// render: after the first pass (which goes alone), and after the chunk of
+/// passes that follows it.
 #[test]
 fn cancel_from_the_callback_keeps_whole_passes() {
     let scene = cornell(Cornell::SmallLight { half: 0.2 });
     let s = settings(IntegratorKind::Mis, 24, 6, 9);
-    let cancel = AtomicBool::new(false);
-    let calls = AtomicU32::new(0);
-    let r = render(&scene, &s, Budget::Spp(50), &cancel, |p| {
-        calls.fetch_add(1, Ordering::Relaxed);
-        if p.passes == 3 {
-            cancel.store(true, Ordering::Relaxed);
+    for report in [0u32, 1] {
+        let cancel = AtomicBool::new(false);
+        let (calls, at_cancel) = (AtomicU32::new(0), AtomicU32::new(0));
+        let r = render(&scene, &s, Budget::Spp(50), &cancel, |p| {
+            if calls.fetch_add(1, Ordering::Relaxed) == report {
+                at_cancel.store(p.passes, Ordering::Relaxed);
+                cancel.store(true, Ordering::Relaxed);
+            }
+        })
+        .unwrap();
+        let n = at_cancel.into_inner();
+        assert_eq!(calls.into_inner(), report + 1);
+        if report == 0 {
+            assert_eq!(n, 1, "the first pass goes alone");
+        } else {
+            assert!(
+                n > 2,
+                "the second report closed a chunk of {} passes",
+                n - 1
+            );
         }
-    })
-    .unwrap();
-    assert!(r.cancelled);
-    assert_eq!((r.passes, r.spp, calls.into_inner()), (3, 3, 3));
-    assert!(r.image == render_spp(&scene, s, 3));
+        // The whole spp budget is done in the second chunk: a cancel then
+        // comes too late to cut anything.
+        assert_eq!(r.cancelled, n < 50);
+        assert_eq!((r.passes, r.spp), (n, n));
+        assert!(r.image == render_spp(&scene, s, n));
+    }
 }
 
 /// The tile-level cut of `Renderer::render_pass_cancellable` (kept for

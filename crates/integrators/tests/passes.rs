@@ -88,3 +88,27 @@ fn render_passes_stops_when_the_indices_run_out() {
     let r = render_passes(&scene, &s, Budget::Spp(10), [4u64, 9], &never, |_| {}).unwrap();
     assert_eq!((r.passes, r.spp), (2, 2));
 }
+
+/// A chunk of passes in one sweep (`Renderer::render_pass_indices`, what
+/// `render` does after its first pass) is those passes one by one, bit for
+/// bit and ray for ray, on two threads and for indices in any order.
+#[test]
+fn a_chunk_of_passes_is_its_passes_one_by_one() {
+    let scene = cornell(Cornell::Glass);
+    let mut s = settings(IntegratorKind::Mis, 40, 6, 11);
+    s.threads = 2;
+    let never = AtomicBool::new(false);
+    for indices in [vec![0u64, 1, 2, 3, 4], vec![7, 2, 12]] {
+        let mut one_by_one = Renderer::new(&scene, s).unwrap();
+        for &i in &indices {
+            assert!(one_by_one.render_pass_index(i, &never));
+        }
+        let mut chunked = Renderer::new(&scene, s).unwrap();
+        assert!(chunked.render_pass_indices(&indices[..1], &never));
+        assert!(chunked.render_pass_indices(&indices[1..], &never));
+        assert_eq!(chunked.passes(), indices.len() as u32);
+        assert_eq!(chunked.spp(), indices.len() as u32);
+        assert_eq!(chunked.counts(), one_by_one.counts());
+        assert!(chunked.image() == one_by_one.image(), "{indices:?}");
+    }
+}
