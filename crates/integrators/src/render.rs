@@ -482,9 +482,9 @@ fn render_tile(
 /// `progress` after every chunk of passes. The passes are rendered in
 /// chunks, each in one parallel sweep over the tiles
 /// ([`Renderer::render_pass_indices`]): the first pass alone, then as many
-/// as fit in about a quarter of a second and in what the passes so far say
-/// is left of the budget (an spp budget exactly; half the estimate for time
-/// and ray budgets, so that their last passes still go one by one). The
+/// as fit in about a second and in what the passes so far say is left of
+/// the budget (an spp budget exactly; half the estimate for time and ray
+/// budgets, so that their last passes still go one by one). The
 /// budget and `cancel` are checked between chunks, so the result always
 /// holds whole passes: a render cancelled (from the callback or another
 /// thread) after n passes is exactly the n-pass render. A cancel during a
@@ -591,8 +591,8 @@ const CHUNK_SECONDS: f64 = 1.0;
 ///
 /// Meeting once per pass cost the threads their wait for each other and
 /// every tile a cold cache: 1–5 % of a 2-thread render of 256², 64 spp
-/// (interleaved runs, wave 3 session 24).
-/// So the passes go in chunks. The first pass goes alone (it times a pass
+/// (interleaved runs, wave 3 session 24). So the passes go in chunks. The
+/// first pass goes alone (it times a pass
 /// and reports early). After it, a chunk is what is left of an spp budget,
 /// or half of what the passes so far say is left of a time or ray budget
 /// (so a chunk ends before the budget unless a pass takes twice the
