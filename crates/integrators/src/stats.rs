@@ -3,8 +3,8 @@
 
 use std::ops::{Add, AddAssign};
 
-/// Rays traced, by kind. Counted per tile and summed after each pass, so
-/// counting costs no contention.
+/// Rays traced, by kind. Counted per tile and summed after each parallel sweep
+/// of passes (`Renderer::render_pass_indices`), so counting costs no contention.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct RayCounts {
     /// Primary rays from the camera (one per sample).
