@@ -143,21 +143,30 @@ fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    let presets = [
-        ("medium", BvhBuildParams::medium_build()),
-        ("slow", BvhBuildParams::slow_build()),
-        ("very_slow", BvhBuildParams::very_slow_build()),
-    ];
+    // "lumis" is what `Accel::build` uses: `slow` with the reinsertion capped
+    // for large meshes (the same as `slow` below 125,000 triangles).
+    let presets = |triangles: usize| {
+        [
+            ("medium", BvhBuildParams::medium_build()),
+            ("slow", BvhBuildParams::slow_build()),
+            ("lumis", lumis_geometry::default_build_params(triangles)),
+            ("very_slow", BvhBuildParams::very_slow_build()),
+        ]
+    };
     let only_ratio = std::env::var("STUDY_RATIO_ONLY").is_ok();
     if let Some(b) = bunny() {
         if !only_ratio {
-            study("bunny", &b, &presets);
+            study("bunny", &b, &presets(b.len()));
         }
-        ratio("bunny", &b, lumis_geometry::default_build_params());
+        ratio("bunny", &b, lumis_geometry::default_build_params(b.len()));
     }
     let big = big();
     if !only_ratio {
-        study("bumpy sphere", &big, &presets);
+        study("bumpy sphere", &big, &presets(big.len()));
     }
-    ratio("bumpy sphere", &big, lumis_geometry::default_build_params());
+    ratio(
+        "bumpy sphere",
+        &big,
+        lumis_geometry::default_build_params(big.len()),
+    );
 }

@@ -1,6 +1,7 @@
 //! Traversal timing on a 1.3 M-triangle bumpy sphere (one thread, thread CPU
 //! time): `cargo run --release -p lumis-geometry --example trace`.
-//! `TRACE_PRESET=medium|slow|very_slow`, `TRACE_REPS=n`, `TRACE_SUB=n`.
+//! `TRACE_PRESET=fast|medium|slow|very_slow` (default: lumis's own
+//! settings, `default_build_params`), `TRACE_REPS=n`, `TRACE_SUB=n`.
 //! `TRACE_DUMP=prefix` also writes the mesh (`prefix.tris.f32`: nine
 //! little-endian `f32` per triangle) and the two ray sets
 //! (`prefix.incoherent.f32`, `prefix.camera.f32`: origin, direction, `t_max`,
@@ -85,12 +86,6 @@ fn dump(prefix: &str, mesh: &TriangleMesh, inc: &[Ray], cam: &[Ray]) {
 }
 
 fn main() {
-    let params = match std::env::var("TRACE_PRESET").as_deref() {
-        Ok("medium") => BvhBuildParams::medium_build(),
-        Ok("very_slow") => BvhBuildParams::very_slow_build(),
-        Ok("fast") => BvhBuildParams::fast_build(),
-        _ => lumis_geometry::default_build_params(),
-    };
     let reps: usize = std::env::var("TRACE_REPS")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -102,6 +97,13 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(8);
     let mesh = bumpy_sphere(sub, 0.08);
+    let params = match std::env::var("TRACE_PRESET").as_deref() {
+        Ok("medium") => BvhBuildParams::medium_build(),
+        Ok("slow") => BvhBuildParams::slow_build(),
+        Ok("very_slow") => BvhBuildParams::very_slow_build(),
+        Ok("fast") => BvhBuildParams::fast_build(),
+        _ => lumis_geometry::default_build_params(mesh.len()),
+    };
     let t = Instant::now();
     let accel = Accel::build_with_params(&mesh, params);
     eprintln!(

@@ -264,8 +264,10 @@ fn intersect_tri(tri: &LeafTri, r: &PreparedRay, t_max: f32) -> Option<(f32, f32
 /// coordinates involved).
 const NODE_SLACK: f32 = gamma(8);
 
-/// Build settings of the final BVH: obvhs's `slow_build` (PLOC with a high
-/// search distance, pre-splitting of large triangles, 20% reinsertion).
+/// Build settings of the final BVH over `triangles` triangles: obvhs's
+/// `slow_build` (PLOC with a high search distance, pre-splitting of large
+/// triangles, reinsertion of 20 % of the nodes), with the reinsertion's first
+/// batch capped at [`REINSERTION_MAX_BATCH`] nodes.
 ///
 /// Measured on this project's 2-core machine (`benches/study.rs`, thread CPU
 /// time): `very_slow_build` gave at most ~5% faster incoherent traversal on the
@@ -273,9 +275,32 @@ const NODE_SLACK: f32 = gamma(8);
 /// (1M triangles: ~2.5 s `slow` vs ~7–17 s `very_slow`); `medium_build` is ~2×
 /// faster to build and within a few percent in traversal. `slow` is the
 /// compromise for a build done once per render.
-pub fn default_build_params() -> BvhBuildParams {
-    BvhBuildParams::slow_build()
+///
+/// The cap: obvhs's reinsertion pass (`find_reinsertion`) was a third of
+/// the load's CPU time on the 1.05 M-triangle bench scene and bought nothing
+/// there. On the 1.3 M-triangle bumpy sphere (`examples/trace`, one thread,
+/// medians of 20 runs interleaved) a 2 % batch traced incoherent closest
+/// rays at 0.763 Mrays/s against 0.731 for 20 %, any-hit 1.000 against
+/// 0.955, camera 6.73 against 6.66; on the bench scene the image is the
+/// same bit for bit and the BVH build fell from 1.63 to 1.01 s (medians of 6
+/// interleaved loads, 2 threads) with the render no slower. Meshes under
+/// 125,000 triangles keep the full 20 %, which gains 2–3 % in incoherent
+/// traversal on the bunny.
+pub fn default_build_params(triangles: usize) -> BvhBuildParams {
+    let slow = BvhBuildParams::slow_build();
+    let nodes = 2.0 * triangles.max(1) as f32;
+    BvhBuildParams {
+        reinsertion_batch_ratio: slow
+            .reinsertion_batch_ratio
+            .min(REINSERTION_MAX_BATCH / nodes),
+        ..slow
+    }
 }
+
+/// Nodes reinserted in the first (largest) batch of obvhs's reinsertion
+/// optimiser at most (see [`default_build_params`]); its later batches take
+/// 1/3, 1/5, … 1/31 of the first.
+pub const REINSERTION_MAX_BATCH: f32 = 50_000.0;
 
 /// A wide BVH over a [`TriangleMesh`] (built by obvhs, traversed with our
 /// 8-wide SoA layout of [`crate::wide`]), with the leaf triangles copied in
@@ -454,9 +479,9 @@ const ISA_AVX2: u8 = 1;
 
 impl Accel {
     /// Builds the BVH over all valid triangles of `mesh` with
-    /// [`default_build_params`].
+    /// [`default_build_params`] for its size.
     pub fn build(mesh: &TriangleMesh) -> Accel {
-        Self::build_with_params(mesh, default_build_params())
+        Self::build_with_params(mesh, default_build_params(mesh.len()))
     }
 
     /// Builds with explicit obvhs build settings.
