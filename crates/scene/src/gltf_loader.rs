@@ -189,27 +189,62 @@ struct FoundCamera {
     camera: Camera,
 }
 
-/// Decode standard base64 (RFC 4648, padding optional).
-pub(crate) fn base64_decode(s: &str) -> Result<Vec<u8>, String> {
-    fn val(c: u8) -> Option<u32> {
-        match c {
-            b'A'..=b'Z' => Some((c - b'A') as u32),
-            b'a'..=b'z' => Some((c - b'a') as u32 + 26),
-            b'0'..=b'9' => Some((c - b'0') as u32 + 52),
-            b'+' | b'-' => Some(62),
-            b'/' | b'_' => Some(63),
-            _ => None,
-        }
+/// Each byte's base64 sextet (the standard and the URL-safe alphabets), or
+/// [`NOT_BASE64`].
+const BASE64_SEXTETS: [u8; 256] = {
+    let mut t = [NOT_BASE64; 256];
+    let mut i = 0;
+    while i < 26 {
+        t[b'A' as usize + i] = i as u8;
+        t[b'a' as usize + i] = 26 + i as u8;
+        i += 1;
     }
-    let s = s.trim_end_matches('=');
-    let mut out = Vec::with_capacity(s.len() / 4 * 3 + 3);
+    let mut d = 0;
+    while d < 10 {
+        t[b'0' as usize + d] = 52 + d as u8;
+        d += 1;
+    }
+    t[b'+' as usize] = 62;
+    t[b'-' as usize] = 62;
+    t[b'/' as usize] = 63;
+    t[b'_' as usize] = 63;
+    t
+};
+/// Marks a byte outside both alphabets (its high bit set; sextets are < 64).
+const NOT_BASE64: u8 = 0xff;
+
+/// Decode standard base64 (RFC 4648, padding optional; whitespace and the
+/// URL-safe alphabet accepted).
+///
+/// Whole groups of four alphabet characters decode by table, three bytes at a
+/// time: the embedded buffers of a large glTF are tens of megabytes (33 MB on
+/// the bench's 1 M-triangle scene, where a bit-at-a-time loop took 0.19 s of
+/// the load). The first group holding anything else, and the last partial
+/// group, go through the general loop, which skips whitespace and names a bad
+/// character.
+pub(crate) fn base64_decode(s: &str) -> Result<Vec<u8>, String> {
+    let bytes = s.trim_end_matches('=').as_bytes();
+    let mut out = Vec::with_capacity(bytes.len() / 4 * 3 + 3);
+    let mut whole = 0;
+    for group in bytes.chunks_exact(4) {
+        let [a, b, c, d] = [0, 1, 2, 3].map(|i| BASE64_SEXTETS[group[i] as usize]);
+        if (a | b | c | d) & 0x80 != 0 {
+            break;
+        }
+        let bits = (a as u32) << 18 | (b as u32) << 12 | (c as u32) << 6 | d as u32;
+        out.extend_from_slice(&bits.to_be_bytes()[1..]);
+        whole += 4;
+    }
     let (mut acc, mut bits) = (0u32, 0u32);
-    for &c in s.as_bytes() {
+    for &c in &bytes[whole..] {
         if c.is_ascii_whitespace() {
             continue;
         }
-        let v = val(c).ok_or_else(|| format!("invalid base64 character {:?}", c as char))?;
-        acc = (acc << 6) | v;
+        let v = BASE64_SEXTETS[c as usize];
+        if v == NOT_BASE64 {
+            return Err(format!("invalid base64 character {:?}", c as char));
+        }
+        acc = (acc << 6) | v as u32;
         bits += 6;
         if bits >= 8 {
             bits -= 8;
@@ -1010,5 +1045,58 @@ mod tests {
         assert!(base64_decode("T!==").is_err());
         assert_eq!(percent_decode("a%20b.bin"), "a b.bin");
         assert_eq!(percent_decode("100%"), "100%");
+    }
+
+    /// RFC 4648 base64 with padding, the test's reference encoder.
+    fn base64_encode(data: &[u8], alphabet: &[u8; 64]) -> String {
+        let mut out = String::new();
+        for chunk in data.chunks(3) {
+            let mut b = [0u8; 3];
+            b[..chunk.len()].copy_from_slice(chunk);
+            let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+            for k in 0..4 {
+                if k <= chunk.len() {
+                    out.push(alphabet[(n >> (18 - 6 * k) & 63) as usize] as char);
+                } else {
+                    out.push('=');
+                }
+            }
+        }
+        out
+    }
+
+    proptest::proptest! {
+        /// The table-driven whole groups and the general loop decode alike:
+        /// any bytes, either alphabet, padded or not, with whitespace
+        /// anywhere (which sends the rest through the general loop).
+        #[test]
+        fn base64_decodes_what_it_encodes(
+            data in proptest::collection::vec(proptest::num::u8::ANY, 0..100),
+            url_safe: bool,
+            padded: bool,
+            space_at in proptest::option::of(0usize..200),
+        ) {
+            const STANDARD: &[u8; 64] =
+                b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+            const URL_SAFE: &[u8; 64] =
+                b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+            let mut text = base64_encode(&data, if url_safe { URL_SAFE } else { STANDARD });
+            if !padded {
+                text = text.trim_end_matches('=').to_string();
+            }
+            if let Some(at) = space_at {
+                let at = at.min(text.trim_end_matches('=').len());
+                text.insert_str(at, " \n");
+            }
+            proptest::prop_assert_eq!(base64_decode(&text).unwrap(), data);
+        }
+    }
+
+    #[test]
+    fn base64_names_a_bad_character_in_a_whole_group_or_the_tail() {
+        let e = base64_decode("TWFuTW*u").unwrap_err();
+        assert!(e.contains("'*'"), "{e}");
+        let e = base64_decode("TWFuTW.").unwrap_err();
+        assert!(e.contains("'.'"), "{e}");
     }
 }
