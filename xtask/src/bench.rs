@@ -15,7 +15,11 @@
 //!   (any hit), in Mrays/s of thread CPU time, the median of `--reps` runs.
 //!
 //! Wall-clock figures on a shared machine are noisy: compare builds by
-//! running them interleaved (A B A B) and quoting medians or ratios.
+//! running them interleaved and quoting ratios. `--against OTHER_XTASK`
+//! does that: each round runs every scene in this build and in the other
+//! (the order alternating between rounds, A B then B A), and the report adds,
+//! per scene, the median and range of the rounds' ratios this build / that
+//! one. Both builds measure the same scene files, this workspace's.
 
 use crate::engine;
 use anyhow::{Context, Result, anyhow, bail};
@@ -44,11 +48,22 @@ pub struct BenchArgs {
     pub out: PathBuf,
     /// Latitude bands of the big sphere (triangles ≈ 4·rings²).
     pub big_rings: u32,
+    /// Another build's xtask binary to run interleaved with this one.
+    pub against: Option<PathBuf>,
+    /// Rounds over all scenes (≥ 1).
+    pub rounds: usize,
 }
 
 /// One scene's figures.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
+    /// Which build measured it: `this`, or `against` (the `--against`
+    /// binary). Filled in by the parent; absent from a child's line.
+    #[serde(default)]
+    pub build: String,
+    /// The round (0-based) it was measured in.
+    #[serde(default)]
+    pub round: usize,
     pub scene: String,
     pub triangles: usize,
     pub isa: String,
@@ -179,6 +194,8 @@ pub fn run_one(path: &Path, a: &BenchArgs) -> Result<()> {
     let [camera, incoherent, shadow] = ray_sets(&scene, 65_536);
     let accel: &Accel = &scene.accel;
     let row = Row {
+        build: String::new(),
+        round: 0,
         scene: path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -242,7 +259,34 @@ fn child_args(a: &BenchArgs) -> Vec<String> {
     ]
 }
 
-/// The parent: every scene in a child process, then the table and the JSON.
+/// Runs `exe bench-one` on one scene and reads its row.
+fn run_child(exe: &Path, path: &Path, a: &BenchArgs) -> Result<Row> {
+    let out = std::process::Command::new(exe)
+        .arg("bench-one")
+        .arg(path)
+        .args(child_args(a))
+        .output()
+        .with_context(|| format!("running {} bench-one on {}", exe.display(), path.display()))?;
+    if !out.status.success() {
+        bail!(
+            "benchmark of {} by {} failed: {}",
+            path.display(),
+            exe.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let line = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(line.trim()).with_context(|| {
+        format!(
+            "reading the figures of {} from {}",
+            path.display(),
+            exe.display()
+        )
+    })
+}
+
+/// The parent: every scene in a child process (in each build, each round),
+/// then the tables and the JSON (every row measured).
 pub fn run(a: &BenchArgs) -> Result<()> {
     let mut files = engine::scene_files(&engine::scenes_dir())?;
     let want = |n: &str| a.scenes.is_empty() || a.scenes.iter().any(|s| s == n);
@@ -253,35 +297,122 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if files.is_empty() {
         bail!("no scene selected");
     }
-    let exe = std::env::current_exe().context("locating the xtask binary")?;
-    let mut rows = Vec::new();
-    for (name, path) in &files {
-        eprintln!("bench: {name} ...");
-        let out = std::process::Command::new(&exe)
-            .arg("bench-one")
-            .arg(path)
-            .args(child_args(a))
-            .output()
-            .with_context(|| format!("running the benchmark of {}", path.display()))?;
-        if !out.status.success() {
+    let this = std::env::current_exe().context("locating the xtask binary")?;
+    let mut builds = vec![("this", this)];
+    if let Some(other) = &a.against {
+        if !other.is_file() {
             bail!(
-                "benchmark of {} failed: {}",
-                path.display(),
-                String::from_utf8_lossy(&out.stderr)
+                "--against {}: no such binary (build it with `cargo build --release -p xtask` in that tree)",
+                other.display()
             );
         }
-        let line = String::from_utf8_lossy(&out.stdout);
-        let row: Row = serde_json::from_str(line.trim())
-            .with_context(|| format!("reading the figures of {}", path.display()))?;
-        rows.push(row);
+        builds.push(("against", other.clone()));
     }
-    println!("{}", table(&rows));
+    let mut rows = Vec::new();
+    for round in 0..a.rounds {
+        for (name, path) in &files {
+            for k in 0..builds.len() {
+                // Round r starts with build r mod 2: A B, then B A.
+                let (build, exe) = &builds[(k + round) % builds.len()];
+                eprintln!(
+                    "bench: round {} of {}, {name}, {build} ...",
+                    round + 1,
+                    a.rounds
+                );
+                let mut row = run_child(exe, path, a)?;
+                row.build = build.to_string();
+                row.round = round;
+                rows.push(row);
+            }
+        }
+    }
+    let of =
+        |build: &str| -> Vec<Row> { rows.iter().filter(|r| r.build == build).cloned().collect() };
+    println!("{}", table(&median_rows(&of("this"))));
+    if a.against.is_some() {
+        println!("{}", ab_table(&of("this"), &of("against")));
+    }
     if let Some(dir) = a.out.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     crate::write_whole(&a.out, serde_json::to_string_pretty(&rows)?)?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
+}
+
+/// Per scene (in first-seen order), the row of the round with the median
+/// samples/s (the lower middle for an even count): one whole measurement,
+/// not a mix of rounds.
+pub fn median_rows(rows: &[Row]) -> Vec<Row> {
+    let mut scenes: Vec<&str> = Vec::new();
+    for r in rows {
+        if !scenes.contains(&r.scene.as_str()) {
+            scenes.push(&r.scene);
+        }
+    }
+    scenes
+        .iter()
+        .map(|s| {
+            let mut of: Vec<&Row> = rows.iter().filter(|r| r.scene == *s).collect();
+            of.sort_by(|a, b| a.samples_per_s.total_cmp(&b.samples_per_s));
+            of[(of.len() - 1) / 2].clone()
+        })
+        .collect()
+}
+
+/// Median, smallest and largest of `x` (empty: NaNs). The median of an even
+/// count is the mean of the two middle values.
+pub fn median_range(x: &[f64]) -> (f64, f64, f64) {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => (f64::NAN, f64::NAN, f64::NAN),
+        n => {
+            let m = if n % 2 == 1 {
+                v[n / 2]
+            } else {
+                0.5 * (v[n / 2 - 1] + v[n / 2])
+            };
+            (m, v[0], v[n - 1])
+        }
+    }
+}
+
+/// The A/B table: per scene, this build's figure over the other's in the
+/// same round, as the median of the rounds' ratios and their range.
+/// Rates (samples/s, Mrays/s) above 1 and load time below 1 mean this build
+/// is faster.
+pub fn ab_table(this: &[Row], against: &[Row]) -> String {
+    let mut s = String::from(
+        "this build / against, per round (median, range):\n\n| scene | rounds | samples/s | load s | trace camera | trace incoherent | trace shadow |\n|---|---:|---|---|---|---|---|\n",
+    );
+    for scene in median_rows(this).iter().map(|r| r.scene.clone()) {
+        let pairs: Vec<(&Row, &Row)> = this
+            .iter()
+            .filter(|r| r.scene == scene)
+            .filter_map(|a| {
+                against
+                    .iter()
+                    .find(|b| b.scene == scene && b.round == a.round)
+                    .map(|b| (a, b))
+            })
+            .collect();
+        let cell = |f: fn(&Row) -> f64| {
+            let ratios: Vec<f64> = pairs.iter().map(|(a, b)| f(a) / f(b)).collect();
+            let (m, lo, hi) = median_range(&ratios);
+            format!("{m:.3} ({lo:.3}–{hi:.3})")
+        };
+        s += &format!(
+            "| {scene} | {} | {} | {} | {} | {} | {} |\n",
+            pairs.len(),
+            cell(|r| r.samples_per_s),
+            cell(|r| r.load_s),
+            cell(|r| r.trace_camera_mrays),
+            cell(|r| r.trace_incoherent_mrays),
+            cell(|r| r.trace_shadow_mrays),
+        );
+    }
+    s
 }
 
 fn opt(v: Option<f64>) -> String {
@@ -312,4 +443,66 @@ pub fn table(rows: &[Row]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(scene: &str, round: usize, samples_per_s: f64, load_s: f64) -> Row {
+        let line = format!(
+            r#"{{"scene": "{scene}", "triangles": 1, "isa": "avx2", "load_s": {load_s},
+              "parse_s": 0, "bvh_s": 0, "lights_s": 0, "resident_bytes_per_tri": null,
+              "peak_load_bytes_per_tri": null, "peak_rss_mb": null, "accel_bytes_per_tri": 1,
+              "width": 1, "height": 1, "spp": 1, "threads": 1, "render_s": 1,
+              "samples_per_s": {samples_per_s}, "mrays_per_s": 1, "rays_camera": 1,
+              "rays_extension": 0, "rays_shadow": 0, "trace_camera_mrays": 2,
+              "trace_incoherent_mrays": 1, "trace_shadow_mrays": 1}}"#
+        );
+        // A child's line carries no build or round (and an older build's
+        // never did): they default, and the parent fills them in.
+        let mut r: Row = serde_json::from_str(&line).unwrap();
+        assert_eq!((r.build.as_str(), r.round), ("", 0));
+        r.round = round;
+        r
+    }
+
+    #[test]
+    fn median_range_of_odd_even_and_empty_counts() {
+        assert_eq!(median_range(&[3.0, 1.0, 2.0]), (2.0, 1.0, 3.0));
+        assert_eq!(median_range(&[4.0, 1.0, 2.0, 3.0]), (2.5, 1.0, 4.0));
+        assert!(median_range(&[]).0.is_nan());
+    }
+
+    #[test]
+    fn median_rows_keep_one_whole_round_per_scene() {
+        let rows = [
+            row("a", 0, 10.0, 1.0),
+            row("b", 0, 5.0, 9.0),
+            row("a", 1, 30.0, 2.0),
+            row("a", 2, 20.0, 3.0),
+        ];
+        let m = median_rows(&rows);
+        assert_eq!(m.len(), 2);
+        assert_eq!(
+            (m[0].scene.as_str(), m[0].round, m[0].load_s),
+            ("a", 2, 3.0)
+        );
+        assert_eq!((m[1].scene.as_str(), m[1].round), ("b", 0));
+    }
+
+    #[test]
+    fn ab_table_pairs_rows_of_the_same_round() {
+        let this = [row("a", 0, 20.0, 1.0), row("a", 1, 30.0, 1.0)];
+        // Round 1 of the other build is listed first: pairing is by round.
+        let against = [row("a", 1, 10.0, 2.0), row("a", 0, 10.0, 4.0)];
+        let t = ab_table(&this, &against);
+        let line = t.lines().find(|l| l.starts_with("| a |")).unwrap();
+        // samples/s ratios 2 and 3; load ratios 1/4 and 1/2.
+        assert!(
+            line.contains("| 2 | 2.500 (2.000–3.000) | 0.375 (0.250–0.500) |"),
+            "{line}"
+        );
+        assert!(line.contains("| 1.000 (1.000–1.000) |"), "{line}");
+    }
 }

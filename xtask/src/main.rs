@@ -122,6 +122,15 @@ struct BenchCli {
     /// Latitude bands of the big sphere: 2·(2r)·(r − 1) triangles (512: 1,046,528).
     #[arg(long, default_value_t = 512)]
     big_rings: u32,
+    /// Another build's xtask binary (e.g. `target/release/xtask` of a git
+    /// worktree at an older commit): every scene runs in both builds in
+    /// turn, and a table of this build's figures over that one's follows.
+    #[arg(long)]
+    against: Option<PathBuf>,
+    /// Rounds over all scenes (default 1; 4 with `--against`). With
+    /// `--against`, the two builds alternate which goes first.
+    #[arg(long)]
+    rounds: Option<usize>,
 }
 
 impl BenchCli {
@@ -135,6 +144,11 @@ impl BenchCli {
             scenes: self.scenes,
             out: self.out,
             big_rings: self.big_rings.max(2),
+            rounds: self
+                .rounds
+                .unwrap_or(if self.against.is_some() { 4 } else { 1 })
+                .max(1),
+            against: self.against,
         }
     }
 }
