@@ -1083,6 +1083,26 @@ mod tests {
     use crate::test_util::bumpy_sphere;
     use glam::Vec3;
 
+    /// The reinsertion keeps `slow_build`'s ratio on small meshes and reinserts
+    /// about `REINSERTION_MAX_BATCH` nodes on large ones, never none.
+    #[test]
+    fn default_build_params_cap_the_reinsertion_batch() {
+        use super::{REINSERTION_MAX_BATCH, default_build_params};
+        let slow = obvhs::BvhBuildParams::slow_build().reinsertion_batch_ratio;
+        for tris in [0, 1, 50, 100_000, 125_000] {
+            assert_eq!(default_build_params(tris).reinsertion_batch_ratio, slow);
+        }
+        for tris in [250_000usize, 1_046_554, 50_000_000] {
+            let ratio = default_build_params(tris).reinsertion_batch_ratio;
+            let batch = ratio * 2.0 * tris as f32;
+            assert!(ratio > 0.0 && ratio < slow, "{tris}: {ratio}");
+            assert!(
+                (batch / REINSERTION_MAX_BATCH - 1.0).abs() < 1e-3,
+                "{tris}: {batch}"
+            );
+        }
+    }
+
     /// Past its capacity the spill-free stack panics (a broken depth
     /// bound is a bug, never a wrong hit or memory unsafety).
     #[test]
