@@ -16,7 +16,7 @@ use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
-use obvhs::ploc::PlocBuilder;
+use obvhs::ploc::{PlocBuilder, PlocSearchDistance, SortPrecision};
 use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
@@ -266,8 +266,11 @@ const NODE_SLACK: f32 = gamma(8);
 
 /// Build settings of the final BVH over `triangles` triangles: obvhs's
 /// `slow_build` (PLOC with a high search distance, pre-splitting of large
-/// triangles, reinsertion of 20 % of the nodes), with the reinsertion's first
-/// batch capped at [`REINSERTION_MAX_BATCH`] nodes.
+/// triangles, reinsertion of 20 % of the nodes, 128-bit Morton codes), and
+/// for meshes of [`LARGE_MESH_TRIANGLES`] or more a cheaper build that
+/// traverses as fast: the reinsertion's first batch capped at
+/// [`REINSERTION_MAX_BATCH`] nodes, PLOC's medium search distance and 64-bit
+/// Morton codes.
 ///
 /// Measured on this project's 2-core machine (`benches/study.rs`, thread CPU
 /// time): `very_slow_build` gave at most ~5% faster incoherent traversal on the
@@ -276,31 +279,48 @@ const NODE_SLACK: f32 = gamma(8);
 /// faster to build and within a few percent in traversal. `slow` is the
 /// compromise for a build done once per render.
 ///
-/// The cap: obvhs's reinsertion pass (`find_reinsertion`) was a third of
-/// the load's CPU time on the 1.05 M-triangle bench scene and bought nothing
-/// there. On the 1.3 M-triangle bumpy sphere (`examples/trace`, one thread,
-/// medians of 20 runs interleaved) a 2 % batch traced incoherent closest
-/// rays at 0.763 Mrays/s against 0.731 for 20 %, any-hit 1.000 against
-/// 0.955, camera 6.73 against 6.66; on the bench scene the image is the
-/// same bit for bit and the BVH build fell from 1.63 to 1.01 s (medians of 6
-/// interleaved loads, 2 threads) with the render no slower. Meshes under
-/// 125,000 triangles keep the full 20 %, which gains 2–3 % in incoherent
-/// traversal on the bunny.
+/// The large-mesh settings: obvhs's reinsertion pass (`find_reinsertion`)
+/// was a third of the load's CPU time on the 1.05 M-triangle bench scene and
+/// bought nothing there. On the 1.3 M-triangle bumpy sphere
+/// (`examples/trace`, one thread, medians of 20 runs interleaved) a 2 % batch
+/// traced incoherent closest rays at 0.763 Mrays/s against 0.731 for 20 %,
+/// any-hit 1.000 against 0.955, camera 6.73 against 6.66; on the bench
+/// scene the image is the same bit for bit and the BVH build fell from 1.63
+/// to 1.01 s (medians of 6 interleaved loads, 2 threads) with the render no
+/// slower. The medium search distance and 64-bit codes then took the build
+/// from 0.90 to 0.75 and 0.89 s (with unordered CWBVH children, see
+/// [`Accel::build_with_params`], 0.66 s; 6 interleaved loads), the image
+/// again the same bit for bit, and traversal the same to the noise (bumpy
+/// sphere, 25 runs: incoherent 0.638 both, any-hit 0.842 → 0.848). Smaller
+/// meshes keep `slow_build` whole: its 20 % reinsertion gains 2–3 % in
+/// incoherent traversal on the bunny, for milliseconds of build.
 pub fn default_build_params(triangles: usize) -> BvhBuildParams {
     let slow = BvhBuildParams::slow_build();
-    let nodes = 2.0 * triangles.max(1) as f32;
+    if triangles < LARGE_MESH_TRIANGLES {
+        return slow;
+    }
+    let nodes = 2.0 * triangles as f32;
     BvhBuildParams {
         reinsertion_batch_ratio: slow
             .reinsertion_batch_ratio
             .min(REINSERTION_MAX_BATCH / nodes),
+        ploc_search_distance: PlocSearchDistance::Medium,
+        sort_precision: SortPrecision::U64,
         ..slow
     }
 }
 
+/// Meshes of at least this many triangles get [`default_build_params`]'
+/// large-mesh settings: where `slow_build`'s 20 % reinsertion batch
+/// (about 0.2 × 2 nodes per triangle) would pass [`REINSERTION_MAX_BATCH`].
+pub const LARGE_MESH_TRIANGLES: usize = 125_000;
+
 /// Nodes reinserted in the first (largest) batch of obvhs's reinsertion
-/// optimiser at most (see [`default_build_params`]); its later batches take
-/// 1/3, 1/5, … 1/31 of the first.
+/// optimiser at most, on large meshes (see [`default_build_params`]); its
+/// later batches take 1/3, 1/5, … 1/31 of the first.
 pub const REINSERTION_MAX_BATCH: f32 = 50_000.0;
+
+const _: () = assert!(REINSERTION_MAX_BATCH as usize == LARGE_MESH_TRIANGLES * 2 / 5);
 
 /// A wide BVH over a [`TriangleMesh`] (built by obvhs, traversed with our
 /// 8-wide SoA layout of [`crate::wide`]), with the leaf triangles copied in
@@ -585,7 +605,14 @@ impl Accel {
         // (~30 B/tri, measured on the 1.05 M-triangle mesh).
         bvh2.parents = Vec::new();
         crate::huge::release_free_memory();
-        let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
+        // Children unordered (`order_children` false): obvhs orders a CWBVH
+        // node's slots by the octant of the ray direction that the CWBVH
+        // traversal of Ylitie et al. would visit them in; this traversal
+        // sorts the children it enters by distance instead (closest hit) or
+        // needs no order (any hit). The ordering was 5 % of the 1 M-triangle
+        // load's CPU; without it every scene here renders bit for bit the
+        // same, and the trace example (5 k, 20 k, 1.3 M triangles) is as fast.
+        let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), false, false);
         drop(bvh2);
         let (nodes, order) = wide::from_cwbvh(&bvh);
         let mut leaf = crate::huge::vec_with_capacity(bvh.primitive_indices.len());
@@ -1083,23 +1110,31 @@ mod tests {
     use crate::test_util::bumpy_sphere;
     use glam::Vec3;
 
-    /// The reinsertion keeps `slow_build`'s ratio on small meshes and reinserts
-    /// about `REINSERTION_MAX_BATCH` nodes on large ones, never none.
+    /// Small meshes get `slow_build` unchanged; large ones reinsert about
+    /// `REINSERTION_MAX_BATCH` nodes (never none) with the cheaper PLOC.
     #[test]
-    fn default_build_params_cap_the_reinsertion_batch() {
-        use super::{REINSERTION_MAX_BATCH, default_build_params};
-        let slow = obvhs::BvhBuildParams::slow_build().reinsertion_batch_ratio;
-        for tris in [0, 1, 50, 100_000, 125_000] {
-            assert_eq!(default_build_params(tris).reinsertion_batch_ratio, slow);
+    fn default_build_params_lighten_the_build_of_large_meshes_only() {
+        use super::{LARGE_MESH_TRIANGLES, REINSERTION_MAX_BATCH, default_build_params};
+        use obvhs::ploc::{PlocSearchDistance, SortPrecision};
+        let slow = obvhs::BvhBuildParams::slow_build();
+        let same = |a: &obvhs::BvhBuildParams| {
+            format!("{:?}", a) == format!("{:?}", obvhs::BvhBuildParams::slow_build())
+        };
+        for tris in [0, 1, 50, 100_000, LARGE_MESH_TRIANGLES - 1] {
+            assert!(same(&default_build_params(tris)), "{tris}");
         }
-        for tris in [250_000usize, 1_046_554, 50_000_000] {
-            let ratio = default_build_params(tris).reinsertion_batch_ratio;
-            let batch = ratio * 2.0 * tris as f32;
-            assert!(ratio > 0.0 && ratio < slow, "{tris}: {ratio}");
+        for tris in [LARGE_MESH_TRIANGLES, 1_046_554, 50_000_000] {
+            let p = default_build_params(tris);
+            let batch = p.reinsertion_batch_ratio * 2.0 * tris as f32;
+            assert!(p.reinsertion_batch_ratio > 0.0, "{tris}");
+            assert!(p.reinsertion_batch_ratio <= slow.reinsertion_batch_ratio);
             assert!(
                 (batch / REINSERTION_MAX_BATCH - 1.0).abs() < 1e-3,
                 "{tris}: {batch}"
             );
+            assert!(matches!(p.ploc_search_distance, PlocSearchDistance::Medium));
+            assert!(matches!(p.sort_precision, SortPrecision::U64));
+            assert!(p.pre_split && p.max_prims_per_leaf == slow.max_prims_per_leaf);
         }
     }
 
