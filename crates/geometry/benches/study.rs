@@ -143,8 +143,8 @@ fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    // "lumis" is what `Accel::build` uses: `slow` with the reinsertion capped
-    // for large meshes (the same as `slow` below 125,000 triangles).
+    // "lumis" is what `Accel::build` uses: `slow` lightened for large meshes
+    // (the same as `slow` below `LARGE_MESH_TRIANGLES`).
     let presets = |triangles: usize| {
         [
             ("medium", BvhBuildParams::medium_build()),
