@@ -1047,27 +1047,9 @@ mod tests {
         assert_eq!(percent_decode("100%"), "100%");
     }
 
-    /// RFC 4648 base64 with padding, the test's reference encoder.
-    fn base64_encode(data: &[u8], alphabet: &[u8; 64]) -> String {
-        let mut out = String::new();
-        for chunk in data.chunks(3) {
-            let mut b = [0u8; 3];
-            b[..chunk.len()].copy_from_slice(chunk);
-            let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
-            for k in 0..4 {
-                if k <= chunk.len() {
-                    out.push(alphabet[(n >> (18 - 6 * k) & 63) as usize] as char);
-                } else {
-                    out.push('=');
-                }
-            }
-        }
-        out
-    }
-
     proptest::proptest! {
-        /// The table-driven whole groups and the general loop decode alike:
-        /// any bytes, either alphabet, padded or not, with whitespace
+        /// The table-driven whole groups and the general loop decode what the
+        /// `base64` crate encodes: any bytes, either alphabet, padded or not, with whitespace
         /// anywhere (which sends the rest through the general loop).
         #[test]
         fn base64_decodes_what_it_encodes(
@@ -1076,11 +1058,9 @@ mod tests {
             padded: bool,
             space_at in proptest::option::of(0usize..200),
         ) {
-            const STANDARD: &[u8; 64] =
-                b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-            const URL_SAFE: &[u8; 64] =
-                b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
-            let mut text = base64_encode(&data, if url_safe { URL_SAFE } else { STANDARD });
+            use base64::Engine as _;
+            use base64::engine::general_purpose::{STANDARD, URL_SAFE};
+            let mut text = if url_safe { URL_SAFE.encode(&data) } else { STANDARD.encode(&data) };
             if !padded {
                 text = text.trim_end_matches('=').to_string();
             }

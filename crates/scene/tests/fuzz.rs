@@ -273,27 +273,12 @@ fn mutate_buffer(doc: &mut Value, a: u64, b: u64) {
     *uri = format!("{}{}", &uri[..pos + 7], common::base64(&bytes));
 }
 
+/// The bytes of standard base64, padded or not (`None` if it is not base64).
 fn decode_base64(s: &str) -> Option<Vec<u8>> {
-    let val = |c: u8| match c {
-        b'A'..=b'Z' => Some(c - b'A'),
-        b'a'..=b'z' => Some(c - b'a' + 26),
-        b'0'..=b'9' => Some(c - b'0' + 52),
-        b'+' => Some(62),
-        b'/' => Some(63),
-        _ => None,
-    };
-    let mut out = Vec::new();
-    let (mut acc, mut bits) = (0u32, 0u32);
-    for &c in s.trim_end_matches('=').as_bytes() {
-        acc = (acc << 6) | val(c)? as u32;
-        bits += 6;
-        if bits >= 8 {
-            bits -= 8;
-            out.push((acc >> bits) as u8);
-            acc &= (1 << bits) - 1;
-        }
-    }
-    Some(out)
+    use base64::Engine as _;
+    base64::engine::general_purpose::STANDARD_NO_PAD
+        .decode(s.trim_end_matches('='))
+        .ok()
 }
 
 /// Byte-level mutations: flip, overwrite with a u32 extreme, truncate, insert.
