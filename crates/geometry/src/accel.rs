@@ -299,11 +299,10 @@ pub fn default_build_params(triangles: usize) -> BvhBuildParams {
     if triangles < LARGE_MESH_TRIANGLES {
         return slow;
     }
-    let nodes = 2.0 * triangles as f32;
+    // About two binary nodes per triangle; at LARGE_MESH_TRIANGLES this is
+    // slow_build's 20 % (the assertion below), past it less.
     BvhBuildParams {
-        reinsertion_batch_ratio: slow
-            .reinsertion_batch_ratio
-            .min(REINSERTION_MAX_BATCH / nodes),
+        reinsertion_batch_ratio: REINSERTION_MAX_BATCH / (2.0 * triangles as f32),
         ploc_search_distance: PlocSearchDistance::Medium,
         sort_precision: SortPrecision::U64,
         ..slow
@@ -1117,9 +1116,8 @@ mod tests {
         use super::{LARGE_MESH_TRIANGLES, REINSERTION_MAX_BATCH, default_build_params};
         use obvhs::ploc::{PlocSearchDistance, SortPrecision};
         let slow = obvhs::BvhBuildParams::slow_build();
-        let same = |a: &obvhs::BvhBuildParams| {
-            format!("{:?}", a) == format!("{:?}", obvhs::BvhBuildParams::slow_build())
-        };
+        // obvhs's settings have no PartialEq: compare their Debug forms.
+        let same = |a: &obvhs::BvhBuildParams| format!("{a:?}") == format!("{slow:?}");
         for tris in [0, 1, 50, 100_000, LARGE_MESH_TRIANGLES - 1] {
             assert!(same(&default_build_params(tris)), "{tris}");
         }
