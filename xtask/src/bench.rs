@@ -114,7 +114,7 @@ fn thread_cpu_s() -> f64 {
 
 /// Median Mrays/s (thread CPU time) of `reps` passes of `f` over `rays`.
 fn trace_rate(rays: &[Ray], reps: usize, f: impl Fn(&Ray) -> bool) -> f64 {
-    let mut rates: Vec<f64> = (0..reps.max(1))
+    let rates: Vec<f64> = (0..reps.max(1))
         .map(|_| {
             let t = thread_cpu_s();
             let n = rays.iter().filter(|r| f(r)).count();
@@ -122,8 +122,7 @@ fn trace_rate(rays: &[Ray], reps: usize, f: impl Fn(&Ray) -> bool) -> f64 {
             rays.len() as f64 / (thread_cpu_s() - t).max(1e-9) / 1e6
         })
         .collect();
-    rates.sort_by(f64::total_cmp);
-    rates[rates.len() / 2]
+    median_range(&rates).0
 }
 
 fn surface_point(mesh: &TriangleMesh, rng: &mut Pcg32) -> (glam::Vec3, glam::Vec3, glam::Vec3) {
@@ -344,13 +343,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
 /// samples/s (the lower middle for an even count): one whole measurement,
 /// not a mix of rounds.
 pub fn median_rows(rows: &[Row]) -> Vec<Row> {
-    let mut scenes: Vec<&str> = Vec::new();
-    for r in rows {
-        if !scenes.contains(&r.scene.as_str()) {
-            scenes.push(&r.scene);
-        }
-    }
-    scenes
+    scene_order(rows)
         .iter()
         .map(|s| {
             let mut of: Vec<&Row> = rows.iter().filter(|r| r.scene == *s).collect();
@@ -358,6 +351,17 @@ pub fn median_rows(rows: &[Row]) -> Vec<Row> {
             of[(of.len() - 1) / 2].clone()
         })
         .collect()
+}
+
+/// The scenes of `rows`, each once, in first-seen order.
+fn scene_order(rows: &[Row]) -> Vec<&str> {
+    let mut scenes: Vec<&str> = Vec::new();
+    for r in rows {
+        if !scenes.contains(&r.scene.as_str()) {
+            scenes.push(&r.scene);
+        }
+    }
+    scenes
 }
 
 /// Median, smallest and largest of `x` (empty: NaNs). The median of an even
@@ -386,7 +390,7 @@ pub fn ab_table(this: &[Row], against: &[Row]) -> String {
     let mut s = String::from(
         "this build / against, per round (median, range):\n\n| scene | rounds | samples/s | load s | trace camera | trace incoherent | trace shadow |\n|---|---:|---|---|---|---|---|\n",
     );
-    for scene in median_rows(this).iter().map(|r| r.scene.clone()) {
+    for scene in scene_order(this) {
         let pairs: Vec<(&Row, &Row)> = this
             .iter()
             .filter(|r| r.scene == scene)

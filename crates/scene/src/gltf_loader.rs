@@ -1049,8 +1049,9 @@ mod tests {
 
     proptest::proptest! {
         /// The table-driven whole groups and the general loop decode what the
-        /// `base64` crate encodes: any bytes, either alphabet, padded or not, with whitespace
-        /// anywhere (which sends the rest through the general loop).
+        /// `base64` crate encodes: any bytes, either alphabet, padded or not,
+        /// with whitespace anywhere (which sends the rest through the general
+        /// loop).
         #[test]
         fn base64_decodes_what_it_encodes(
             data in proptest::collection::vec(proptest::num::u8::ANY, 0..100),
