@@ -15,7 +15,6 @@ use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
-use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::ploc::{PlocBuilder, PlocSearchDistance, SortPrecision};
 use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
@@ -506,7 +505,8 @@ impl Accel {
     /// Builds with explicit obvhs build settings.
     ///
     /// The steps of obvhs's `build_cwbvh_from_tris` (pre-split, PLOC,
-    /// reinsertion, collapse to a CWBVH), rearranged so that the transient
+    /// reinsertion; then the collapse to 8-wide nodes, [`crate::collapse`]'s
+    /// parallel version of obvhs's), rearranged so that the transient
     /// copies do not all live at once (peak on a 1.05 M-triangle mesh, VmHWM
     /// over the resident set before loading: 330 B/tri with the plain obvhs
     /// calls). PLOC's leaves are written straight from the mesh: no per-triangle
@@ -524,12 +524,13 @@ impl Accel {
     /// leaf arrays hashed on every scene here and on the 1.05 M-triangle
     /// mesh); the peak fell from 266 to 231 B/tri.
     ///
-    /// What remains at the peak (231 B/tri on that mesh, 37 of them the mesh)
-    /// is obvhs's: at the end of PLOC its binary tree (64 B/tri of nodes,
-    /// 4 of indices) and the builder's two node buffers (32 B/tri each) and
-    /// Morton codes (32 B/tri, of which only 1 B/tri serves after the sort);
-    /// during the collapse the binary tree and its decision table (7 × 8 B per
-    /// binary node, 112 B/tri).
+    /// Then the collapse: obvhs's kept a table of 7 × 8 B per binary node
+    /// (112 B/tri) beside the binary tree, and that was the peak; lumis's
+    /// keeps 8 B per binary node, and the peak fell from 230 to 186 B/tri
+    /// (`cargo xtask bench`, session 26). What remains at the peak is
+    /// obvhs's: at the end of PLOC its binary tree (64 B/tri of nodes, 4 of
+    /// indices), the builder's two node buffers (32 B/tri each) and Morton
+    /// codes (32 B/tri, of which only 1 B/tri serves after the sort).
     pub fn build_with_params(mesh: &TriangleMesh, params: BvhBuildParams) -> Accel {
         let start = Instant::now();
         let isa = Isa::detect();
@@ -604,22 +605,14 @@ impl Accel {
         // (~30 B/tri, measured on the 1.05 M-triangle mesh).
         bvh2.parents = Vec::new();
         crate::huge::release_free_memory();
-        // Children unordered (`order_children` false): obvhs orders a CWBVH
-        // node's slots by the octant of the ray direction that the CWBVH
-        // traversal of Ylitie et al. would visit them in; this traversal
-        // sorts the children it enters by distance instead (closest hit) or
-        // needs no order (any hit). The ordering was 5 % of the 1 M-triangle
-        // load's CPU; without it every scene here renders bit for bit the
-        // same, and the trace example (5 k, 20 k, 1.3 M triangles) is as fast.
-        let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), false, false);
+        let (nodes, order) = crate::collapse::collapse(&bvh2, params.max_prims_per_leaf);
         drop(bvh2);
-        let (nodes, order) = wide::from_cwbvh(&bvh);
-        let mut leaf = crate::huge::vec_with_capacity(bvh.primitive_indices.len());
-        for &slot in &order {
-            let prim = prims.get(bvh.primitive_indices[slot as usize] as usize);
+        let mut leaf = crate::huge::vec_with_capacity(order.len());
+        for &index in &order {
+            let prim = prims.get(index as usize);
             leaf.push(LeafTri::new(mesh.vertices(prim), prim));
         }
-        drop(bvh);
+        drop(order);
         crate::huge::release_free_memory();
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
         let bytes = nodes.len() * std::mem::size_of::<Node8>()

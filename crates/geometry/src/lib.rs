@@ -19,6 +19,7 @@
 
 pub mod accel;
 mod build;
+mod collapse;
 mod huge;
 pub mod mesh;
 pub mod ray;

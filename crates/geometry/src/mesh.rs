@@ -292,19 +292,23 @@ impl TriangleMesh {
     /// Axis-aligned bounds `(min, max)` of all vertices referenced by triangles
     /// (non-finite positions are ignored). `(+∞, −∞)` for an empty mesh.
     pub fn bounds(&self) -> (Vec3, Vec3) {
-        let mut lo = Vec3::INFINITY;
-        let mut hi = Vec3::NEG_INFINITY;
+        // Vec3A: one SIMD min and max per vertex (the loading computes the
+        // bounds two or three times; with `Vec3` this was 15 ms a call on a
+        // 1 M-triangle mesh).
+        let mut lo = Vec3A::INFINITY;
+        let mut hi = Vec3A::NEG_INFINITY;
         for t in &self.triangles {
             for &i in t {
-                if let Some(p) = self.positions.get(i as usize)
-                    && p.is_finite()
-                {
-                    lo = lo.min(*p);
-                    hi = hi.max(*p);
+                if let Some(&p) = self.positions.get(i as usize) {
+                    let p = Vec3A::from(p);
+                    if p.is_finite() {
+                        lo = lo.min(p);
+                        hi = hi.max(p);
+                    }
                 }
             }
         }
-        (lo, hi)
+        (lo.into(), hi.into())
     }
 
     /// Registers an object name and returns its id for the `append` helpers.

@@ -1,7 +1,8 @@
-//! The traversal layout: an 8-wide BVH whose nodes keep the child boxes of
-//! the CWBVH obvhs builds quantised to 8 bits per plane (Ylitie et al. 2017),
-//! structure-of-arrays, plus direct child references (obvhs stays the
-//! builder; the layout and the traversal are ours).
+//! The traversal layout: an 8-wide BVH whose nodes keep their child boxes
+//! quantised to 8 bits per plane as a CWBVH does (Ylitie et al. 2017),
+//! structure-of-arrays, plus direct child references (obvhs builds the
+//! binary tree; the collapse, [`crate::collapse`], the layout and the
+//! traversal are ours).
 //!
 //! One `Node8` (96 bytes, two cache lines) holds the boxes of its (up to)
 //! eight children as six arrays of eight bytes (`min x, min y, min z, max x,
@@ -26,6 +27,7 @@
 //! of `(p − o)/d` and of the multiply-add), so a ray grazing a box that holds
 //! the triangle it hits is never culled.
 
+#[cfg(test)]
 use obvhs::cwbvh::CwBvh;
 
 /// Lanes of a node.
@@ -95,7 +97,7 @@ pub(crate) struct Node8 {
     /// `group_base`.
     pub group_offset: [u8; WIDTH],
     /// `q[k][i]`: for `k` = 0, 1, 2 the quantised minimum x, y, z of child
-    /// `i`, for `k` = 3, 4, 5 its maximum x, y, z (rounded outwards by obvhs).
+    /// `i`, for `k` = 3, 4, 5 its maximum x, y, z (rounded outwards).
     pub q: [[u8; WIDTH]; 6],
 }
 
@@ -124,13 +126,15 @@ impl Node8 {
     }
 }
 
-/// Converts a CWBVH into [`Node8`]s, node for node (same indices, node 0 is
+/// The reference for [`crate::collapse::collapse`]'s tests (it was the
+/// build's path until session 26): converts a CWBVH into [`Node8`]s, node for node (same indices, node 0 is
 /// the root), keeping its quantised boxes bit for bit. Returns the nodes and
 /// the order of the leaf slots: new slot `s` holds obvhs's primitive slot
 /// `order[s]` (node order, see [`Node8`]).
 ///
 /// # Panics
 /// If a slot does not fit in [`MAX_SLOT`] (over 5·10⁸ primitive slots).
+#[cfg(test)]
 pub(crate) fn from_cwbvh(bvh: &CwBvh) -> (Vec<Node8>, Vec<u32>) {
     assert!(
         bvh.primitive_indices.len() <= MAX_SLOT as usize,
