@@ -16,6 +16,7 @@ use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::ploc::{PlocBuilder, PlocSearchDistance, SortPrecision};
+use rayon::prelude::*;
 use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
@@ -607,11 +608,13 @@ impl Accel {
         crate::huge::release_free_memory();
         let (nodes, order) = crate::collapse::collapse(&bvh2, params.max_prims_per_leaf);
         drop(bvh2);
+        // In parallel: a gather from the whole mesh, and 48 B/tri of fresh
+        // pages to fault in.
         let mut leaf = crate::huge::vec_with_capacity(order.len());
-        for &index in &order {
+        leaf.par_extend(order.par_iter().map(|&index| {
             let prim = prims.get(index as usize);
-            leaf.push(LeafTri::new(mesh.vertices(prim), prim));
-        }
+            LeafTri::new(mesh.vertices(prim), prim)
+        }));
         drop(order);
         crate::huge::release_free_memory();
         let scene_slack = 2.0 * (hi - lo) + 2.0 * lo.abs().max(hi.abs());
