@@ -12,8 +12,11 @@
 //! costs travel up the recursion by value, the two halves of the tree run in
 //! parallel (`rayon::join`), only the decisions are kept (one byte per slot
 //! count, 8 B a node), and the [`Node8`]s are written directly, in parallel.
-//! On the 1.05 M-triangle bench mesh the collapse was about 0.34 s of CPU on
-//! one thread, nearly half of the BVH build's wall time.
+//! On the 1.05 M-triangle bench mesh obvhs's collapse and the conversion
+//! took about 0.34 s of CPU on one thread, nearly half of the BVH build's
+//! wall time; this one takes about 0.14 s of wall time on two threads (the
+//! costs 0.05 s, the depth-first numbering and the leaf slots, on one
+//! thread, 0.06 s, the nodes 0.03 s).
 //!
 //! The dynamic programme. For a binary node `n` with box half-area `A(n)`
 //! and `P(n)` primitives, `C(n, j)` is the least SAH cost of representing
