@@ -528,10 +528,10 @@ impl Accel {
     /// Then the collapse: obvhs's kept a table of 7 × 8 B per binary node
     /// (112 B/tri) beside the binary tree, and that was the peak; lumis's
     /// keeps 8 B per binary node, and the peak fell from 230 to 186 B/tri
-    /// (`cargo xtask bench`, session 26). What remains at the peak is
-    /// obvhs's: at the end of PLOC its binary tree (64 B/tri of nodes, 4 of
-    /// indices), the builder's two node buffers (32 B/tri each) and Morton
-    /// codes (32 B/tri, of which only 1 B/tri serves after the sort).
+    /// (`cargo xtask bench`, session 26). The other high point is obvhs's:
+    /// at the end of PLOC its binary tree (64 B/tri of nodes, 4 of indices),
+    /// the builder's two node buffers (32 B/tri each) and Morton codes
+    /// (32 B/tri, of which only 1 B/tri serves after the sort).
     pub fn build_with_params(mesh: &TriangleMesh, params: BvhBuildParams) -> Accel {
         let start = Instant::now();
         let isa = Isa::detect();

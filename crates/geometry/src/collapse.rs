@@ -276,13 +276,25 @@ fn leaf_prims(bvh2: &Bvh2, node: usize, out: &mut Vec<u32>) {
 }
 
 /// A wide node before it is written: its binary node, its slots' binary
-/// nodes (`u32::MAX` empty), which of them are wide nodes, and the index of
-/// its first wide child.
+/// nodes (`u32::MAX` empty), which of them are wide nodes, the index of its
+/// first wide child, and the number of primitives of each leaf slot.
+#[derive(Clone)]
 struct Family {
     bvh2: u32,
     slots: [u32; WIDTH],
     inner: u8,
     node_base: u32,
+    leaf_count: [u8; WIDTH],
+}
+
+impl Family {
+    const EMPTY: Family = Family {
+        bvh2: 0,
+        slots: [u32::MAX; WIDTH],
+        inner: 0,
+        node_base: 0,
+        leaf_count: [0; WIDTH],
+    };
 }
 
 /// Collapses `bvh2` (one primitive per leaf, as PLOC builds it) into
@@ -324,18 +336,14 @@ pub(crate) fn collapse(bvh2: &Bvh2, max_leaf: u32) -> (Vec<Node8>, Vec<u32>) {
         let node_base = allocated;
         allocated += inner.count_ones();
         if families.len() <= index {
-            families.resize_with(index + 1, || Family {
-                bvh2: 0,
-                slots: [u32::MAX; WIDTH],
-                inner: 0,
-                node_base: 0,
-            });
+            families.resize(index + 1, Family::EMPTY);
         }
         families[index] = Family {
             bvh2: bvh2_node,
             slots,
             inner,
             node_base,
+            leaf_count: [0; WIDTH],
         };
         // Visit the wide children in slot order (the stack pops the last
         // push); the one in slot `i` is number `node_base + rank`, `rank`
@@ -350,8 +358,7 @@ pub(crate) fn collapse(bvh2: &Bvh2, max_leaf: u32) -> (Vec<Node8>, Vec<u32>) {
     // Leaf slots in node order; `start[n]` is node n's first.
     let mut start = Vec::with_capacity(families.len() + 1);
     let mut order = crate::huge::vec_with_capacity(bvh2.primitive_indices.len());
-    let mut leaf_count = Vec::with_capacity(families.len() * WIDTH);
-    for f in &families {
+    for f in &mut families {
         start.push(order.len() as u32);
         for (i, &s) in f.slots.iter().enumerate() {
             if s != u32::MAX && f.inner >> i & 1 == 0 {
@@ -359,9 +366,7 @@ pub(crate) fn collapse(bvh2: &Bvh2, max_leaf: u32) -> (Vec<Node8>, Vec<u32>) {
                 leaf_prims(bvh2, s as usize, &mut order);
                 let n = order.len() - before;
                 assert!((1..=3).contains(&n), "leaf of {n} primitives");
-                leaf_count.push(n as u8);
-            } else {
-                leaf_count.push(0);
+                f.leaf_count[i] = n as u8;
             }
         }
     }
@@ -373,15 +378,7 @@ pub(crate) fn collapse(bvh2: &Bvh2, max_leaf: u32) -> (Vec<Node8>, Vec<u32>) {
         .par_iter_mut()
         .zip(families.par_iter())
         .enumerate()
-        .for_each(|(index, (w, f))| {
-            *w = node(
-                bvh2,
-                f,
-                &start,
-                &leaf_count[index * WIDTH..(index + 1) * WIDTH],
-                index,
-            );
-        });
+        .for_each(|(index, (w, f))| *w = node(bvh2, f, &start, index));
     (nodes, order)
 }
 
@@ -389,7 +386,7 @@ pub(crate) fn collapse(bvh2: &Bvh2, max_leaf: u32) -> (Vec<Node8>, Vec<u32>) {
 /// rounding: the frame's step per axis is the power of two at or above the
 /// box's extent / 255, child planes rounded outwards), and the child
 /// references of [`Node8`].
-fn node(bvh2: &Bvh2, f: &Family, start: &[u32], leaf_count: &[u8], index: usize) -> Node8 {
+fn node(bvh2: &Bvh2, f: &Family, start: &[u32], index: usize) -> Node8 {
     /// 1/255: the grid has 255 steps per axis.
     const DENOM: f32 = 1.0 / 255.0;
     let aabb = bvh2.nodes[f.bvh2 as usize].aabb();
@@ -428,7 +425,7 @@ fn node(bvh2: &Bvh2, f: &Family, start: &[u32], leaf_count: &[u8], index: usize)
         }
         w.valid |= 1 << i;
         if f.inner >> i & 1 == 0 {
-            let count = leaf_count[i] as u32;
+            let count = f.leaf_count[i] as u32;
             w.meta[i] = (count << 5 | leaf_offset) as u8;
             leaf_offset += count;
         } else {

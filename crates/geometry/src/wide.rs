@@ -126,11 +126,11 @@ impl Node8 {
     }
 }
 
-/// The reference for [`crate::collapse::collapse`]'s tests (it was the
-/// build's path until session 26): converts a CWBVH into [`Node8`]s, node for node (same indices, node 0 is
-/// the root), keeping its quantised boxes bit for bit. Returns the nodes and
-/// the order of the leaf slots: new slot `s` holds obvhs's primitive slot
-/// `order[s]` (node order, see [`Node8`]).
+/// The reference for [`crate::collapse::collapse`]'s tests (the build's
+/// path until session 26): converts a CWBVH into [`Node8`]s, node for node
+/// (same indices, node 0 is the root), keeping its quantised boxes bit for
+/// bit. Returns the nodes and the order of the leaf slots: new slot `s`
+/// holds obvhs's primitive slot `order[s]` (node order, see [`Node8`]).
 ///
 /// # Panics
 /// If a slot does not fit in [`MAX_SLOT`] (over 5·10⁸ primitive slots).
