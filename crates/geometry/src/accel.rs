@@ -53,21 +53,30 @@ impl Hit {
 
 /// Triangle vertices laid out for the leaf test in BVH primitive order:
 /// structure-of-arrays per triangle, `x = (p0.x, p1.x, p2.x)` etc., so that the
-/// three vertices are sheared at once in SIMD lanes and a leaf reads 48
-/// contiguous bytes per triangle. The fourth lane of `x` holds the bits of
-/// the triangle's index in the mesh: the hit's index comes with the data just
-/// read (a separate slot → index array cost a cache miss per ray).
+/// three vertices are sheared at once in SIMD lanes. The fourth lane of `x`
+/// holds the bits of the triangle's index in the mesh: the hit's index comes
+/// with the data just read (a separate slot → index array cost a cache miss
+/// per ray). The triangle's vertex indices fill the rest of a 64-byte cache
+/// line, so that the path loop reads the hit's shading normals and uvs
+/// without first reading the mesh's index array: on a 1 M-triangle mesh that
+/// read missed the caches on nearly every hit, and the normals' loads waited
+/// for it (64-spp renders of the bench scene ×1.03 and ×1.05 faster, pair
+/// medians of two runs of 8 interleaved pairs, session 26; 48 → 64 B/tri,
+/// and every triangle on one line).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C)]
+#[repr(C, align(64))]
 pub(crate) struct LeafTri {
     /// `x`, `y`, `z` of the three vertices, by axis (indexed by the ray's
     /// permuted axes at run time; see `PreparedRay::axes`).
     rows: [Vec4; 3],
+    /// The vertex indices in the mesh (and a spare word).
+    verts: [u32; 4],
 }
 
 impl LeafTri {
-    fn new(v: [Vec3; 3], prim: u32) -> Self {
+    fn new(v: [Vec3; 3], prim: u32, verts: [u32; 3]) -> Self {
         Self {
+            verts: [verts[0], verts[1], verts[2], 0],
             rows: [
                 Vec4::new(v[0].x, v[1].x, v[2].x, f32::from_bits(prim)),
                 Vec4::new(v[0].y, v[1].y, v[2].y, 0.0),
@@ -608,12 +617,12 @@ impl Accel {
         crate::huge::release_free_memory();
         let (nodes, order) = crate::collapse::collapse(&bvh2, params.max_prims_per_leaf);
         drop(bvh2);
-        // In parallel: a gather from the whole mesh, and 48 B/tri of fresh
+        // In parallel: a gather from the whole mesh, and 64 B/tri of fresh
         // pages to fault in.
         let mut leaf = crate::huge::vec_with_capacity(order.len());
         leaf.par_extend(order.par_iter().map(|&index| {
             let prim = prims.get(index as usize);
-            LeafTri::new(mesh.vertices(prim), prim)
+            LeafTri::new(mesh.vertices(prim), prim, mesh.triangles[prim as usize])
         }));
         drop(order);
         crate::huge::release_free_memory();
@@ -709,6 +718,7 @@ impl Accel {
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         self.closest_dispatch::<false>(ray, &|_| true)
+            .map(|(h, _)| h)
     }
 
     /// True when anything is hit with `0 < t < ray.t_max`; stops at the first
@@ -728,8 +738,22 @@ impl Accel {
     /// function of `(ray, hit)` for the result to be well defined.
     #[inline]
     pub fn intersect_filtered(&self, ray: &Ray, filter: &impl Fn(Hit) -> bool) -> Option<Hit> {
+        self.intersect_filtered_with_vertices(ray, filter)
+            .map(|(h, _)| h)
+    }
+
+    /// [`Accel::intersect_filtered`], with the hit triangle's vertex indices
+    /// in the mesh (`mesh.triangles[hit.prim]`), read from the leaf data the
+    /// traversal has just tested: the mesh's index array would be one more
+    /// cache miss per hit on a large mesh, in front of the normals'.
+    #[inline]
+    pub fn intersect_filtered_with_vertices(
+        &self,
+        ray: &Ray,
+        filter: &impl Fn(Hit) -> bool,
+    ) -> Option<(Hit, [u32; 3])> {
         if self.filter_bits.is_empty() {
-            return self.intersect(ray);
+            return self.closest_dispatch::<false>(ray, &|_| true);
         }
         self.closest_dispatch::<true>(ray, filter)
     }
@@ -750,7 +774,7 @@ impl Accel {
         &self,
         ray: &Ray,
         filter: &impl Fn(Hit) -> bool,
-    ) -> Option<Hit> {
+    ) -> Option<(Hit, [u32; 3])> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -768,7 +792,7 @@ impl Accel {
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
-    ) -> Option<Hit> {
+    ) -> Option<(Hit, [u32; 3])> {
         #[cfg(target_arch = "x86_64")]
         {
             match self.isa {
@@ -822,7 +846,7 @@ impl Accel {
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
-    ) -> Option<Hit> {
+    ) -> Option<(Hit, [u32; 3])> {
         self.closest::<FILTER, ISA_AVX2, SPILL>(r, filter)
     }
 
@@ -832,7 +856,7 @@ impl Accel {
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
-    ) -> Option<Hit> {
+    ) -> Option<(Hit, [u32; 3])> {
         self.closest::<FILTER, ISA_AVX2, SPILL>(r, filter)
     }
 
@@ -954,7 +978,7 @@ impl Accel {
         &self,
         r: &PreparedRay,
         filter: &impl Fn(Hit) -> bool,
-    ) -> Option<Hit> {
+    ) -> Option<(Hit, [u32; 3])> {
         let nodes = &self.nodes[..];
         let mut stack = Stack::<SPILL>::new();
         let mut t_best = r.t_max;
@@ -991,12 +1015,11 @@ impl Accel {
             }
         }
         best.map(|(slot, b1, b2)| {
-            Hit::from_lanes(Vec4::new(
-                t_best,
-                f32::from_bits(self.tris[slot].prim()),
-                b1,
-                b2,
-            ))
+            let tri = &self.tris[slot];
+            (
+                Hit::from_lanes(Vec4::new(t_best, f32::from_bits(tri.prim()), b1, b2)),
+                [tri.verts[0], tri.verts[1], tri.verts[2]],
+            )
         })
     }
 

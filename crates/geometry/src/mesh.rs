@@ -583,10 +583,31 @@ impl TriangleMesh {
         self.interaction_at_impl(hit.prim, b, ng)
     }
 
+    /// [`Self::interaction_with_ng`] with the triangle's vertex indices
+    /// already known (`self.triangles[hit.prim]`, e.g. from
+    /// `Accel::intersect_filtered_with_vertices`).
+    #[inline(always)]
+    pub fn interaction_with_vertices(&self, hit: &Hit, verts: [u32; 3]) -> SurfaceInteraction {
+        let b1 = hit.b1.clamp(0.0, 1.0);
+        let b2 = hit.b2.clamp(0.0, 1.0);
+        let b = Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2);
+        self.interaction_at_verts(hit.prim, verts, b, None)
+    }
+
     #[inline(always)]
     fn interaction_at_impl(&self, prim: u32, b: Vec3, ng: Option<Vec3>) -> SurfaceInteraction {
-        let [i0, i1, i2] = self.triangles[prim as usize];
-        let v = self.vertices_a(prim);
+        self.interaction_at_verts(prim, self.triangles[prim as usize], b, ng)
+    }
+
+    #[inline(always)]
+    fn interaction_at_verts(
+        &self,
+        prim: u32,
+        [i0, i1, i2]: [u32; 3],
+        b: Vec3,
+        ng: Option<Vec3>,
+    ) -> SurfaceInteraction {
+        let v = [i0, i1, i2].map(|i| Vec3A::from(self.positions[i as usize]));
         let (p, p_error) = barycentric_point(v, b);
         let ng = match ng {
             Some(n) => n,

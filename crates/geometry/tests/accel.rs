@@ -253,6 +253,48 @@ fn closest_hit_matches_brute_force() {
     assert!(hits > 1000, "{hits}");
 }
 
+/// The closest hit with vertex indices is the closest hit, with the hit
+/// triangle's indices, and its surface interaction is the one the mesh
+/// computes from the index array, bit for bit (the path loop relies on it),
+/// also through the hit filter.
+#[test]
+fn hit_vertices_are_the_hit_triangles() {
+    let mut mesh = icosphere(3);
+    // Shared and unshared vertices: a soup beside the indexed sphere.
+    let soup: Vec<Vec3> = (0..30)
+        .map(|i| Vec3::new((i % 7) as f32 * 0.3 - 1.0, (i % 5) as f32 * 0.4 - 1.0, 1.6))
+        .collect();
+    let tris: Vec<[u32; 3]> = (0..10).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
+    let obj = mesh.add_object("soup");
+    mesh.append(&soup, &[], &[], &tris, 1, obj).unwrap();
+    let mut accel = Accel::build(&mesh);
+    let mut rng = Pcg32::new(5, 0);
+    let mut hits = 0;
+    for filtered in [false, true] {
+        if filtered {
+            let mask: Vec<bool> = (0..mesh.len()).map(|p| p.is_multiple_of(3)).collect();
+            accel.set_filter_mask(&mask);
+        }
+        let keep = |h: lumis_geometry::Hit| h.prim.is_multiple_of(2);
+        for _ in 0..2000 {
+            let o = 3.0 * unit_sphere(&mut rng);
+            let d = -o + unit_sphere(&mut rng);
+            let ray = Ray::new(o, d);
+            let got = accel.intersect_filtered_with_vertices(&ray, &keep);
+            assert_eq!(got.map(|(h, _)| h), accel.intersect_filtered(&ray, &keep));
+            if let Some((h, verts)) = got {
+                hits += 1;
+                assert_eq!(verts, mesh.triangles[h.prim as usize]);
+                assert_eq!(
+                    mesh.interaction_with_vertices(&h, verts),
+                    mesh.interaction_with_ng(&h, None)
+                );
+            }
+        }
+    }
+    assert!(hits > 2000, "{hits}");
+}
+
 /// Rays from inside a closed mesh aimed exactly at its vertices and at points
 /// on its edges must always hit (watertightness), with the origin at the
 /// centre and at random interior points.

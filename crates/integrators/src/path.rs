@@ -62,12 +62,16 @@ pub(crate) struct PathParams {
 }
 
 #[inline(always)]
-fn intersect(scene: &Scene, _params: &PathParams, ray: &Ray) -> Option<lumis_geometry::Hit> {
+fn intersect(
+    scene: &Scene,
+    _params: &PathParams,
+    ray: &Ray,
+) -> Option<(lumis_geometry::Hit, [u32; 3])> {
     #[cfg(feature = "bias-injection")]
     if _params.trace_twice {
         std::hint::black_box(scene.accel.intersect(std::hint::black_box(ray)));
     }
-    scene.intersect(ray)
+    scene.intersect_with_vertices(ray)
 }
 
 #[inline(always)]
@@ -161,12 +165,12 @@ pub(crate) fn radiance(
 
     // A ray that escapes ends the path, after adding the environment (if any).
     loop {
-        let Some(hit) = intersect(scene, params, &ray) else {
+        let Some((hit, verts)) = intersect(scene, params, &ray) else {
             l += beta * escaped_radiance(scene, params, &prev_sp, &ray, prev_delta, prev_pdf);
             break;
         };
         // Same as `scene.mesh.interaction(&ray, &hit)`.
-        let si = scene.mesh.interaction_with_ng(&hit, None);
+        let si = scene.mesh.interaction_with_vertices(&hit, verts);
         // Rays are spawned with unit directions, so t is the distance.
         let wo = -Vec3::from(ray.dir).normalize_or_zero();
         let ng = si.ng;

@@ -185,6 +185,14 @@ impl Scene {
             .intersect_filtered(ray, &|h| self.surface_present(ray, &h))
     }
 
+    /// [`Scene::intersect`] with the hit triangle's vertex indices (see
+    /// `Accel::intersect_filtered_with_vertices`).
+    #[inline]
+    pub fn intersect_with_vertices(&self, ray: &Ray) -> Option<(Hit, [u32; 3])> {
+        self.accel
+            .intersect_filtered_with_vertices(ray, &|h| self.surface_present(ray, &h))
+    }
+
     /// Whether anything blocks the ray (alpha as for [`Scene::intersect`]).
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
