@@ -181,8 +181,7 @@ impl Scene {
     /// transparency passed through).
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        self.accel
-            .intersect_filtered(ray, &|h| self.surface_present(ray, &h))
+        self.intersect_with_vertices(ray).map(|(h, _)| h)
     }
 
     /// [`Scene::intersect`] with the hit triangle's vertex indices (see
