@@ -38,6 +38,15 @@ pub struct Hit {
 }
 
 impl Hit {
+    /// The barycentrics `(b0, b1, b2)` of the hit, each clamped to `[0, 1]`
+    /// (the watertight test can return values a rounding outside).
+    #[inline(always)]
+    pub fn barycentrics(&self) -> Vec3 {
+        let b1 = self.b1.clamp(0.0, 1.0);
+        let b2 = self.b2.clamp(0.0, 1.0);
+        Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2)
+    }
+
     /// The hit whose fields are the lanes of `v` (`prim`'s bits in lane 1),
     /// so that the traversal writes it with one 16-byte store. Written field
     /// by field, a caller's 8-byte read of `(b1, b2)` (the compiler pairs

@@ -537,10 +537,7 @@ impl TriangleMesh {
         // The ray is part of the contract for future use (e.g. ray differentials);
         // everything here comes from the barycentrics.
         let _ = ray;
-        let b1 = hit.b1.clamp(0.0, 1.0);
-        let b2 = hit.b2.clamp(0.0, 1.0);
-        let b = Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2);
-        self.interaction_at(hit.prim, b)
+        self.interaction_at(hit.prim, hit.barycentrics())
     }
 
     /// A point on triangle `prim` with barycentrics `b = (b0, b1, b2)`:
@@ -562,41 +559,21 @@ impl TriangleMesh {
 
     /// The full [`SurfaceInteraction`] at barycentrics `b` on `prim`.
     pub fn interaction_at(&self, prim: u32, b: Vec3) -> SurfaceInteraction {
-        self.interaction_at_impl(prim, b, None)
+        self.interaction_at_verts(prim, self.triangles[prim as usize], b)
     }
 
-    /// [`Self::interaction`] with the unit geometric normal of `hit.prim`
-    /// already known (it must be exactly the value computed here), saving a
-    /// cross product, a square root and a division per hit. `ng = None`
-    /// computes it. (The BVH no longer caches normals: reading a cached one
-    /// cost a cache miss per hit, and 12 bytes per triangle.)
-    // `inline(always)`, with `interaction_at_impl`: out of line, it wrote
+    /// [`Self::interaction`] with the triangle's vertex indices already known
+    /// (`self.triangles[hit.prim]`, e.g. from
+    /// `Accel::intersect_filtered_with_vertices`): the path loop's call.
+    // `inline(always)`, with `interaction_at_verts`: out of line, it wrote
     // the interaction through memory, each `Vec3` as 8 + 4 bytes, and the
     // path loop read some back as 4 + 8, which the CPU does not forward
     // from those stores. Inlined into the path loop: small-light box and
-    // huge lamp -2.8 % and -2.2 % time (one thread, fastest of 12).
-    #[inline(always)]
-    pub fn interaction_with_ng(&self, hit: &Hit, ng: Option<Vec3>) -> SurfaceInteraction {
-        let b1 = hit.b1.clamp(0.0, 1.0);
-        let b2 = hit.b2.clamp(0.0, 1.0);
-        let b = Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2);
-        self.interaction_at_impl(hit.prim, b, ng)
-    }
-
-    /// [`Self::interaction_with_ng`] with the triangle's vertex indices
-    /// already known (`self.triangles[hit.prim]`, e.g. from
-    /// `Accel::intersect_filtered_with_vertices`).
+    // huge lamp -2.8 % and -2.2 % time (one thread, fastest of 12; measured
+    // on its predecessor, `interaction_with_ng`).
     #[inline(always)]
     pub fn interaction_with_vertices(&self, hit: &Hit, verts: [u32; 3]) -> SurfaceInteraction {
-        let b1 = hit.b1.clamp(0.0, 1.0);
-        let b2 = hit.b2.clamp(0.0, 1.0);
-        let b = Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2);
-        self.interaction_at_verts(hit.prim, verts, b, None)
-    }
-
-    #[inline(always)]
-    fn interaction_at_impl(&self, prim: u32, b: Vec3, ng: Option<Vec3>) -> SurfaceInteraction {
-        self.interaction_at_verts(prim, self.triangles[prim as usize], b, ng)
+        self.interaction_at_verts(hit.prim, verts, hit.barycentrics())
     }
 
     #[inline(always)]
@@ -605,14 +582,12 @@ impl TriangleMesh {
         prim: u32,
         [i0, i1, i2]: [u32; 3],
         b: Vec3,
-        ng: Option<Vec3>,
     ) -> SurfaceInteraction {
         let v = [i0, i1, i2].map(|i| Vec3A::from(self.positions[i as usize]));
         let (p, p_error) = barycentric_point(v, b);
-        let ng = match ng {
-            Some(n) => n,
-            None => geometric_normal(v),
-        };
+        // Computed, not cached in the BVH: reading a cached normal cost a
+        // cache miss per hit, and 12 bytes per triangle.
+        let ng = geometric_normal(v);
         let ns = match (
             self.normals.get(i0 as usize),
             self.normals.get(i1 as usize),

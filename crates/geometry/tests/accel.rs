@@ -287,7 +287,7 @@ fn hit_vertices_are_the_hit_triangles() {
                 assert_eq!(verts, mesh.triangles[h.prim as usize]);
                 assert_eq!(
                     mesh.interaction_with_vertices(&h, verts),
-                    mesh.interaction_with_ng(&h, None)
+                    mesh.interaction(&ray, &h)
                 );
             }
         }

@@ -596,8 +596,9 @@ const CHUNK_SECONDS: f64 = 1.0;
 /// chunk is what is left of an spp budget, or half of what the passes so far
 /// say is left of a time or ray budget (so a chunk ends before the budget
 /// unless a pass takes twice the average time or rays, and the last passes
-/// go one by one, as before), and at most [`CHUNK_SECONDS`] of passes. The image never depends on the
-/// chunks: a pixel adds its samples in pass order whatever they are.
+/// go one by one, as before), and at most [`CHUNK_SECONDS`] of passes. The
+/// image never depends on the chunks: a pixel adds its samples in pass order
+/// whatever they are.
 fn chunk_len(budget: Budget, passes: u32, seconds: f64, rays_per_pixel: f64) -> usize {
     if passes == 0 {
         return 1;

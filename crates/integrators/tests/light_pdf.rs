@@ -91,7 +91,7 @@ fn emitter_hit_pdf_equals_light_sample_pdf_area_mode() {
         if hit.prim != ls.prim {
             continue; // occluded by the box or another emitter
         }
-        let ng = scene.mesh.interaction_with_ng(&hit, None).ng;
+        let ng = scene.mesh.interaction_at(hit.prim, hit.barycentrics()).ng;
         let cos_hit = wi.dot(ng).abs();
         let light_pdf_hit = scene.lights.pdf_area(hit.prim) * hit.t * hit.t / cos_hit;
         let rel = (light_pdf_hit - light_pdf_sample).abs() / light_pdf_sample;

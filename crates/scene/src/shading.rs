@@ -167,9 +167,7 @@ impl Scene {
         let Some(maps) = self.maps_of(material) else {
             return true;
         };
-        let b1 = hit.b1.clamp(0.0, 1.0);
-        let b2 = hit.b2.clamp(0.0, 1.0);
-        let b = Vec3::new((1.0 - b1 - b2).max(0.0), b1, b2);
+        let b = hit.barycentrics();
         match maps.alpha_mode {
             AlphaMode::Opaque => true,
             AlphaMode::Mask(cutoff) => self.alpha_at(hit.prim, b) >= cutoff,
