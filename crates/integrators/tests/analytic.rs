@@ -239,3 +239,83 @@ fn no_emitters_is_black() {
         );
     }
 }
+
+/// `docs/SCENES.md`: an emitter radiates L_e from both sides of each
+/// triangle, and vertex normals are shading normals only. So a coarse
+/// emitting sphere over a floor renders the same image, bit for bit, with
+/// its smooth normals, with none, and with them turned inwards: for every
+/// integrator, at depth 1 (the emitter seen directly, silhouettes included)
+/// and at depth 3 (light samples and BSDF hits on it too). Mitsuba 3 counts
+/// an area emitter's radiance only where the shading normal faces the
+/// viewer, which darkens such silhouettes; this test fails if lumis ever
+/// does the same (session 27 found the difference beside Mitsuba).
+#[test]
+fn emission_ignores_the_emitters_shading_normals() {
+    let s = lumis_geometry::test_util::icosphere(1);
+    let variants: [(&str, Vec<Vec3>); 3] = [
+        ("smooth", s.normals.clone()),
+        ("none", vec![]),
+        ("inward", s.normals.iter().map(|&n| -n).collect()),
+    ];
+    let scenes: Vec<(&str, Scene)> = variants
+        .into_iter()
+        .map(|(name, normals)| {
+            let mut mesh = TriangleMesh::new();
+            quad(
+                &mut mesh,
+                Vec3::ZERO,
+                Vec3::Z * 2.0,
+                Vec3::X * 2.0,
+                0,
+                "floor",
+            );
+            let object = mesh.add_object("lamp");
+            mesh.append_transformed(
+                &s.positions,
+                &normals,
+                &[],
+                &s.triangles,
+                1,
+                object,
+                Mat4::from_scale_rotation_translation(
+                    Vec3::splat(0.3),
+                    glam::Quat::IDENTITY,
+                    Vec3::new(0.0, 0.5, 0.0),
+                ),
+            )
+            .unwrap();
+            let materials = vec![diffuse("floor", 0.5), emitter("lamp", Rgb::splat(4.0))];
+            // Close enough that the lamp's facets span several pixels.
+            let camera = Camera::look_at(
+                Vec3::new(0.0, 0.6, 1.4),
+                Vec3::new(0.0, 0.4, 0.0),
+                Vec3::Y,
+                40.0,
+            );
+            (name, Scene::new(mesh, materials, vec![], camera).unwrap())
+        })
+        .collect();
+    for kind in IntegratorKind::ALL {
+        for depth in [1, 3] {
+            let images: Vec<Image> = scenes
+                .iter()
+                .map(|(_, scene)| render_spp(scene, settings(kind, 48, depth, 3), 4))
+                .collect();
+            let lit = images[0]
+                .pixels
+                .iter()
+                .filter(|p| p.max_element() > 0.0)
+                .count();
+            assert!(
+                lit > 48 * 48 / 10,
+                "{kind} depth {depth}: the lamp lights {lit} pixels"
+            );
+            for ((name, _), image) in scenes.iter().zip(&images).skip(1) {
+                assert!(
+                    image.pixels == images[0].pixels,
+                    "{kind} depth {depth}: the lamp with {name} normals renders differently"
+                );
+            }
+        }
+    }
+}
