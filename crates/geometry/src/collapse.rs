@@ -343,7 +343,7 @@ pub(crate) fn collapse(bvh2: &Bvh2, max_leaf: u32) -> (Vec<Node8>, Vec<u32>) {
             slots,
             inner,
             node_base,
-            leaf_count: [0; WIDTH],
+            ..Family::EMPTY
         };
         // Visit the wide children in slot order (the stack pops the last
         // push); the one in slot `i` is number `node_base + rank`, `rank`

@@ -256,7 +256,12 @@ impl TriangleMesh {
     /// of `interaction_at`'s profile samples (huge lamp).
     #[inline(always)]
     fn vertices_a(&self, prim: u32) -> [Vec3A; 3] {
-        let [a, b, c] = self.triangles[prim as usize];
+        self.positions_a(self.triangles[prim as usize])
+    }
+
+    /// The positions of vertices `verts`, as `Vec3A`.
+    #[inline(always)]
+    fn positions_a(&self, [a, b, c]: [u32; 3]) -> [Vec3A; 3] {
         [
             Vec3A::from(self.positions[a as usize]),
             Vec3A::from(self.positions[b as usize]),
@@ -583,7 +588,7 @@ impl TriangleMesh {
         [i0, i1, i2]: [u32; 3],
         b: Vec3,
     ) -> SurfaceInteraction {
-        let v = [i0, i1, i2].map(|i| Vec3A::from(self.positions[i as usize]));
+        let v = self.positions_a([i0, i1, i2]);
         let (p, p_error) = barycentric_point(v, b);
         // Computed, not cached in the BVH: reading a cached normal cost a
         // cache miss per hit, and 12 bytes per triangle.
